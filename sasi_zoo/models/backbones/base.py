@@ -1,0 +1,75 @@
+"""The contract every skeleton backbone of the zoo follows.
+
+Input ``x`` is ``(N, C, T, V, M)``: batch, channels (3 for xyz, 4 with the timestamp), frames, joints,
+persons. A backbone is a plain ``nn.Module`` built from JSON-able arguments and exposes:
+
+* ``forward_features(x) -> (N, M, D, T', V')``: the last feature map before pooling (``X^(N)`` in the
+  SASI paper), persons kept apart; ``feature_dim`` is ``D``. SASI fuses text into this map.
+* ``forward_head(features) -> (N, num_classes)``: the model's own pooling, dropout and classifier.
+* ``forward(x)``: ``forward_head(forward_features(x))``, the logits used at inference.
+* ``forward_train(x, y, label_smoothing) -> (logits, losses)``: every loss term of the model's own
+  recipe, already weighted, summed by the training task. The default is the cross entropy of the
+  logits; models with extra terms (InfoGCN++, ProtoGCN, DeGCN's streams) override it.
+"""
+
+from __future__ import annotations
+
+import torch.nn.functional as F
+from torch import Tensor, nn
+
+
+class SkeletonBackbone(nn.Module):
+    """Base class: subclasses set ``self.num_classes``, ``self.feature_dim``, ``self.fc`` and
+    ``self.drop_out`` (or override ``forward_head``) and implement ``forward_features``."""
+
+    num_classes: int
+    feature_dim: int
+
+    def forward_features(self, x: Tensor) -> Tensor:
+        raise NotImplementedError
+
+    def pool_features(self, features: Tensor) -> Tensor:
+        """Mean over joints and frames, then over persons: ``(N, M, D, T', V') -> (N, D)``."""
+        return features.mean(dim=(3, 4)).mean(dim=1)
+
+    def forward_head(self, features: Tensor) -> Tensor:
+        return self.fc(self.drop_out(self.pool_features(features)))
+
+    def forward(self, x: Tensor) -> Tensor:
+        return self.forward_head(self.forward_features(x))
+
+    def forward_train(
+        self, x: Tensor, y: Tensor, label_smoothing: float = 0.0
+    ) -> tuple[Tensor, dict[str, Tensor]]:
+        logits = self(x)
+        return logits, {"ce": F.cross_entropy(logits, y, label_smoothing=label_smoothing)}
+
+
+def check_input(x: Tensor, in_channels: int, num_joints: int) -> None:
+    """Raise a readable error when ``x`` is not ``(N, in_channels, T, num_joints, M)``."""
+    if x.dim() != 5 or x.shape[1] != in_channels or x.shape[3] != num_joints:
+        raise ValueError(
+            f"expected skeletons of shape (N, C={in_channels}, T, V={num_joints}, M), got {tuple(x.shape)}"
+        )
+
+
+def count_parameters(module: nn.Module, trainable_only: bool = True) -> int:
+    return sum(p.numel() for p in module.parameters() if p.requires_grad or not trainable_only)
+
+
+def bn_init(bn: nn.BatchNorm1d | nn.BatchNorm2d, scale: float) -> None:
+    nn.init.constant_(bn.weight, scale)
+    nn.init.constant_(bn.bias, 0)
+
+
+def conv_init(conv: nn.Conv1d | nn.Conv2d) -> None:
+    """Kaiming-normal (fan_out) weights, zero bias: the CTR-GCN family's initialisation."""
+    nn.init.kaiming_normal_(conv.weight, mode="fan_out")
+    if conv.bias is not None:
+        nn.init.constant_(conv.bias, 0)
+
+
+def fold_persons(x: Tensor) -> tuple[Tensor, int]:
+    """``(N, C, T, V, M) -> (N*M, C, T, V)`` (persons folded into the batch), and ``M``."""
+    n, c, t, v, m = x.shape
+    return x.permute(0, 4, 1, 2, 3).reshape(n * m, c, t, v), m

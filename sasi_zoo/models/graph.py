@@ -1,0 +1,154 @@
+"""One skeleton-graph utility for every model (PYSKL style).
+
+Layouts are edge lists; strategies turn a layout into the stacked adjacency ``A`` of shape
+``(K, V, V)`` that each baseline expects. Two conventions exist upstream (see
+``shared/research/baselines_a.md`` section 0.3):
+
+* ``A[j, i] = 1`` for an edge ``(i, j)`` (child i -> parent j) is what ``edge2mat`` builds; models that
+  contract ``x @ A`` (ST-GCN, 2s-AGCN) and models that contract ``A @ x`` (CTR-GCN, InfoGCN) both use
+  the same matrices, so we return them unchanged and each model applies its own einsum.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+# NTU RGB+D 25 joints, 1-based (child, parent) pairs pointing at joint 21 (spine shoulder).
+NTU25_INWARD_1BASED: tuple[tuple[int, int], ...] = (
+    (1, 2), (2, 21), (3, 21), (4, 3), (5, 21), (6, 5), (7, 6), (8, 7), (9, 21), (10, 9), (11, 10),
+    (12, 11), (13, 1), (14, 13), (15, 14), (16, 15), (17, 1), (18, 17), (19, 18), (20, 19), (22, 23),
+    (23, 8), (24, 25), (25, 12),
+)  # fmt: skip
+
+NTU25_JOINT_NAMES: tuple[str, ...] = (
+    "spine_base", "spine_mid", "neck", "head",
+    "l_shoulder", "l_elbow", "l_wrist", "l_hand",
+    "r_shoulder", "r_elbow", "r_wrist", "r_hand",
+    "l_hip", "l_knee", "l_ankle", "l_foot",
+    "r_hip", "r_knee", "r_ankle", "r_foot",
+    "spine_shoulder", "l_hand_tip", "l_thumb", "r_hand_tip", "r_thumb",
+)  # fmt: skip
+
+
+@dataclass(frozen=True)
+class Layout:
+    """A skeleton layout: joint count, 0-based inward (child, parent) edges and the centre joint."""
+
+    name: str
+    num_joints: int
+    inward: tuple[tuple[int, int], ...]
+    center: int
+
+    @property
+    def outward(self) -> tuple[tuple[int, int], ...]:
+        return tuple((j, i) for i, j in self.inward)
+
+    @property
+    def neighbor(self) -> tuple[tuple[int, int], ...]:
+        return self.inward + self.outward
+
+    @property
+    def parents(self) -> list[int]:
+        """Parent of each joint for bone features; the root (centre) is its own parent."""
+        par = list(range(self.num_joints))
+        for child, parent in self.inward:
+            par[child] = parent
+        return par
+
+
+NTU25 = Layout(
+    name="ntu25",
+    num_joints=25,
+    inward=tuple((i - 1, j - 1) for i, j in NTU25_INWARD_1BASED),
+    center=20,
+)
+LAYOUTS: dict[str, Layout] = {"ntu25": NTU25}
+
+
+def get_layout(name: str = "ntu25") -> Layout:
+    if name not in LAYOUTS:
+        raise KeyError(f"unknown skeleton layout {name!r}; known: {sorted(LAYOUTS)}")
+    return LAYOUTS[name]
+
+
+def edge2mat(edges: tuple[tuple[int, int], ...], num_nodes: int) -> np.ndarray:
+    """``A[j, i] = 1`` for every edge ``(i, j)``."""
+    a = np.zeros((num_nodes, num_nodes), dtype=np.float32)
+    for i, j in edges:
+        a[j, i] = 1.0
+    return a
+
+
+def normalize_digraph(a: np.ndarray) -> np.ndarray:
+    """Column-normalise: ``A @ diag(1 / colsum)`` (columns that sum to zero stay zero)."""
+    col = a.sum(0)
+    inv = np.zeros_like(col)
+    inv[col > 0] = 1.0 / col[col > 0]
+    return (a @ np.diag(inv)).astype(np.float32)
+
+
+def hop_distance(num_nodes: int, edges: tuple[tuple[int, int], ...], max_hop: int = 1) -> np.ndarray:
+    """Shortest-path hop count between joints, ``inf`` beyond ``max_hop``."""
+    a = np.zeros((num_nodes, num_nodes))
+    for i, j in edges:
+        a[i, j] = a[j, i] = 1
+    dist = np.full((num_nodes, num_nodes), np.inf)
+    powers = [np.linalg.matrix_power(a, d) for d in range(max_hop + 1)]
+    reach = np.stack(powers) > 0
+    for d in range(max_hop, -1, -1):
+        dist[reach[d]] = d
+    return dist
+
+
+def spatial_graph(layout: Layout | str = "ntu25") -> np.ndarray:
+    """The 3-subset ``{I, In, Out}`` adjacency of 2s-AGCN / CTR-GCN / Shift-GCN, shape ``(3, V, V)``."""
+    layout = get_layout(layout) if isinstance(layout, str) else layout
+    v = layout.num_joints
+    eye = edge2mat(tuple((i, i) for i in range(v)), v)
+    inward = normalize_digraph(edge2mat(layout.inward, v))
+    outward = normalize_digraph(edge2mat(layout.outward, v))
+    return np.stack([eye, inward, outward])
+
+
+def stgcn_graph(layout: Layout | str = "ntu25", strategy: str = "spatial", max_hop: int = 1) -> np.ndarray:
+    """ST-GCN partitions (``uniform`` K=1, ``distance`` K=max_hop+1, ``spatial`` K=3), shape ``(K, V, V)``."""
+    layout = get_layout(layout) if isinstance(layout, str) else layout
+    v = layout.num_joints
+    dist = hop_distance(v, layout.inward, max_hop)
+    adjacency = (dist <= max_hop).astype(np.float32)
+    norm = normalize_digraph(adjacency)
+    hops = range(max_hop + 1)
+    if strategy == "uniform":
+        return norm[None]
+    if strategy == "distance":
+        return np.stack([np.where(dist == h, norm, 0.0) for h in hops]).astype(np.float32)
+    if strategy != "spatial":
+        raise ValueError(f"unknown ST-GCN strategy {strategy!r}; use uniform, distance or spatial")
+    c = layout.center
+    parts: list[np.ndarray] = []
+    for h in hops:
+        root, close, further = (np.zeros((v, v), np.float32) for _ in range(3))
+        for i in range(v):
+            for j in range(v):
+                if dist[j, i] != h:
+                    continue
+                if dist[j, c] == dist[i, c]:
+                    root[j, i] = norm[j, i]
+                elif dist[j, c] > dist[i, c]:
+                    close[j, i] = norm[j, i]
+                else:
+                    further[j, i] = norm[j, i]
+        if h == 0:
+            parts.append(root)
+        else:
+            parts.extend([root + close, further])
+    return np.stack(parts)
+
+
+def hop_adjacency(layout: Layout | str = "ntu25", num_hops: int = 1) -> np.ndarray:
+    """Binary ``(V, V)`` matrix of joint pairs within ``num_hops`` hops (self included)."""
+    layout = get_layout(layout) if isinstance(layout, str) else layout
+    dist = hop_distance(layout.num_joints, layout.inward, num_hops)
+    return (dist <= num_hops).astype(np.float32)

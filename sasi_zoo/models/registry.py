@@ -1,0 +1,56 @@
+"""timm-style model registry: ``@register_model`` builders, ``create_model`` and ``list_models``.
+
+A builder is a function ``name(**kwargs) -> nn.Module`` whose keyword arguments are JSON-able
+(numbers, strings, lists, dicts). ``create_model`` records the name and the arguments on the module
+(``model.model_name``, ``model.model_args``) so that a checkpoint can be rebuilt from its config.
+"""
+
+from __future__ import annotations
+
+import fnmatch
+from collections.abc import Callable
+from typing import Any
+
+from torch import nn
+
+_MODEL_BUILDERS: dict[str, Callable[..., nn.Module]] = {}
+_MODEL_MODULES: dict[str, str] = {}
+
+
+def register_model(fn: Callable[..., nn.Module]) -> Callable[..., nn.Module]:
+    """Register a builder under its function name; a second builder with the same name is an error."""
+    name = fn.__name__
+    if name in _MODEL_BUILDERS and _MODEL_BUILDERS[name] is not fn:
+        raise ValueError(f"model {name!r} is registered twice ({_MODEL_MODULES[name]} and {fn.__module__})")
+    _MODEL_BUILDERS[name] = fn
+    _MODEL_MODULES[name] = fn.__module__
+    return fn
+
+
+def list_models(pattern: str = "*") -> list[str]:
+    """Sorted names of the registered models that match a shell-style ``pattern``."""
+    _import_all()
+    return sorted(n for n in _MODEL_BUILDERS if fnmatch.fnmatch(n, pattern))
+
+
+def is_model(name: str) -> bool:
+    _import_all()
+    return name in _MODEL_BUILDERS
+
+
+def create_model(name: str, **kwargs: Any) -> nn.Module:
+    """Build a registered model; ``kwargs`` override the builder's defaults."""
+    _import_all()
+    if name not in _MODEL_BUILDERS:
+        close = [n for n in _MODEL_BUILDERS if name.split("_")[0] in n]
+        hint = f" Did you mean one of {close}?" if close else ""
+        raise KeyError(f"unknown model {name!r}.{hint} Registered: {sorted(_MODEL_BUILDERS)}")
+    model = _MODEL_BUILDERS[name](**kwargs)
+    model.model_name = name
+    model.model_args = dict(kwargs)
+    return model
+
+
+def _import_all() -> None:
+    """Import the model families so that their ``@register_model`` decorators run."""
+    import sasi_zoo.models  # noqa: F401
