@@ -13,18 +13,39 @@ from typing import Any
 
 from torch import nn
 
-_MODEL_BUILDERS: dict[str, Callable[..., nn.Module]] = {}
+Builder = Callable[..., nn.Module]
+
+_MODEL_BUILDERS: dict[str, Builder] = {}
 _MODEL_MODULES: dict[str, str] = {}
+_TINY_CONFIGS: dict[str, dict[str, Any]] = {}
 
 
-def register_model(fn: Callable[..., nn.Module]) -> Callable[..., nn.Module]:
-    """Register a builder under its function name; a second builder with the same name is an error."""
-    name = fn.__name__
-    if name in _MODEL_BUILDERS and _MODEL_BUILDERS[name] is not fn:
-        raise ValueError(f"model {name!r} is registered twice ({_MODEL_MODULES[name]} and {fn.__module__})")
-    _MODEL_BUILDERS[name] = fn
-    _MODEL_MODULES[name] = fn.__module__
-    return fn
+def register_model(fn: Builder | None = None, *, tiny: dict[str, Any] | None = None) -> Any:
+    """Register a builder under its function name; a second builder with the same name is an error.
+
+    Use bare (``@register_model``) or with ``tiny=`` (``@register_model(tiny={"base_channels": 8})``): the
+    keyword overrides that make a CPU-test-sized version of the model, used by the test parametrised over
+    every registered model.
+    """
+
+    def decorate(builder: Builder) -> Builder:
+        name = builder.__name__
+        if name in _MODEL_BUILDERS and _MODEL_BUILDERS[name] is not builder:
+            raise ValueError(
+                f"model {name!r} is registered twice ({_MODEL_MODULES[name]} and {builder.__module__})"
+            )
+        _MODEL_BUILDERS[name] = builder
+        _MODEL_MODULES[name] = builder.__module__
+        _TINY_CONFIGS[name] = dict(tiny or {})
+        return builder
+
+    return decorate(fn) if fn is not None else decorate
+
+
+def tiny_config(name: str) -> dict[str, Any]:
+    """The keyword overrides registered for a test-sized ``name`` (empty when none were given)."""
+    _import_all()
+    return dict(_TINY_CONFIGS[name])
 
 
 def list_models(pattern: str = "*") -> list[str]:

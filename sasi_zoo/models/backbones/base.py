@@ -10,10 +10,14 @@ persons. A backbone is a plain ``nn.Module`` built from JSON-able arguments and 
 * ``forward_train(x, y, label_smoothing) -> (logits, losses)``: every loss term of the model's own
   recipe, already weighted, summed by the training task. The default is the cross entropy of the
   logits; models with extra terms (InfoGCN++, ProtoGCN, DeGCN's streams) override it.
+* ``example_inputs(batch_size, num_frames) -> tuple``: valid positional arguments for ``forward``
+  (used by tests, ``bench`` and export). Subclasses set ``in_channels``, ``num_joints``, ``num_persons``
+  and, when the architecture fixes the frame count, ``fixed_num_frames``.
 """
 
 from __future__ import annotations
 
+import torch
 import torch.nn.functional as F
 from torch import Tensor, nn
 
@@ -24,6 +28,14 @@ class SkeletonBackbone(nn.Module):
 
     num_classes: int
     feature_dim: int
+    in_channels: int = 3
+    num_joints: int = 25
+    num_persons: int = 1
+    fixed_num_frames: int | None = None
+
+    def example_inputs(self, batch_size: int = 2, num_frames: int | None = None) -> tuple[Tensor, ...]:
+        t = self.fixed_num_frames or num_frames or 16
+        return (torch.randn(batch_size, self.in_channels, t, self.num_joints, self.num_persons),)
 
     def forward_features(self, x: Tensor) -> Tensor:
         raise NotImplementedError
