@@ -48,10 +48,17 @@ def tiny_config(name: str) -> dict[str, Any]:
     return dict(_TINY_CONFIGS[name])
 
 
-def list_models(pattern: str = "*") -> list[str]:
-    """Sorted names of the registered models that match a shell-style ``pattern``."""
+def list_models(pattern: str = "*", module: str | None = None) -> list[str]:
+    """Sorted names of the registered models that match a shell-style ``pattern``.
+
+    ``module`` keeps only the models defined under that part of the package, as timm does
+    (``list_models(module="backbones")``, ``"segmenters"``).
+    """
     _import_all()
-    return sorted(n for n in _MODEL_BUILDERS if fnmatch.fnmatch(n, pattern))
+    names = (n for n in _MODEL_BUILDERS if fnmatch.fnmatch(n, pattern))
+    if module is not None:
+        names = (n for n in names if f".{module}." in f"{_MODEL_MODULES[n]}.")
+    return sorted(names)
 
 
 def is_model(name: str) -> bool:

@@ -1,0 +1,127 @@
+"""Save and load networks as Hugging Face style folders: ``config.json`` + ``model.safetensors``.
+
+The config holds the registered model name, its JSON-able constructor arguments and the label maps, so
+``from_pretrained`` rebuilds the network with ``create_model`` and loads the weights strictly (a key
+mismatch is an error, never silently ignored). The source is a local folder, a Lightning checkpoint
+written by ``python -m sasi_zoo fit``, or a Hub repository id (``user/name``, optionally ``@revision``).
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import tempfile
+from pathlib import Path
+from typing import Any
+
+import torch
+from safetensors.torch import load_file, save_file
+from torch import nn
+
+from sasi_zoo import __version__
+from sasi_zoo.models.registry import create_model
+
+CONFIG_NAME = "config.json"
+WEIGHTS_NAME = "model.safetensors"
+
+
+def save_pretrained(
+    model: nn.Module,
+    folder: str | Path,
+    label_maps: dict[str, list[str]] | None = None,
+    model_card: str | None = None,
+) -> Path:
+    """Write ``model`` (built by ``create_model``) to ``folder``; files are replaced atomically."""
+    if not hasattr(model, "model_name"):
+        raise ValueError("save_pretrained needs a network made by sasi_zoo.create_model")
+    folder = Path(folder)
+    folder.mkdir(parents=True, exist_ok=True)
+    config = {
+        "architecture": model.model_name,
+        "model_args": model.model_args,
+        "label_maps": label_maps,
+        "library_name": "sasi_zoo",
+        "sasi_zoo_version": __version__,
+    }
+    _atomic_write(folder / CONFIG_NAME, lambda p: p.write_text(json.dumps(config, indent=2)))
+    state = {k: v.detach().contiguous().cpu() for k, v in model.state_dict().items()}
+    _atomic_write(folder / WEIGHTS_NAME, lambda p: save_file(state, str(p)))
+    if model_card is not None:
+        _atomic_write(folder / "README.md", lambda p: p.write_text(model_card))
+    return folder
+
+
+def from_pretrained(source: str | Path, map_location: str = "cpu", **overrides: Any) -> nn.Module:
+    """Rebuild a network from a folder, a ``.ckpt`` file or a Hub repo id; returns it in eval mode.
+
+    ``overrides`` replace constructor arguments (for instance ``num_classes`` to fine-tune; the
+    classifier weights are then skipped and must be trained).
+    """
+    path = Path(source)
+    if path.suffix == ".ckpt" and path.is_file():
+        return _from_lightning_checkpoint(path, map_location, overrides)
+    folder = path if path.is_dir() else _download(str(source))
+    config = json.loads((folder / CONFIG_NAME).read_text())
+    model = create_model(config["architecture"], **{**config["model_args"], **overrides})
+    state = load_file(str(folder / WEIGHTS_NAME), device=map_location)
+    _load_state(model, state, overrides)
+    model.label_maps = config.get("label_maps")
+    return model.eval()
+
+
+def _from_lightning_checkpoint(path: Path, map_location: str, overrides: dict[str, Any]) -> nn.Module:
+    ckpt = torch.load(path, map_location=map_location, weights_only=False)
+    hparams = ckpt.get("hyper_parameters", {})
+    if "model" not in hparams:
+        raise ValueError(f"{path}: not a sasi_zoo training checkpoint (no 'model' in its hyper-parameters)")
+    args = {**(hparams.get("model_args") or {}), **_linked_args(hparams), **overrides}
+    model = create_model(hparams["model"], **args)
+    prefix = "net."
+    state = {k[len(prefix) :]: v for k, v in ckpt["state_dict"].items() if k.startswith(prefix)}
+    _load_state(model, state, overrides)
+    model.label_maps = hparams.get("label_maps")
+    return model.eval()
+
+
+def _linked_args(hparams: dict[str, Any]) -> dict[str, Any]:
+    return {k: hparams[k] for k in ("num_classes", "in_channels") if k in hparams}
+
+
+def _load_state(model: nn.Module, state: dict[str, torch.Tensor], overrides: dict[str, Any]) -> None:
+    if "num_classes" in overrides:
+        own = model.state_dict()
+        state = {k: v for k, v in state.items() if k in own and own[k].shape == v.shape}
+        model.load_state_dict(state, strict=False)
+        return
+    missing, unexpected = model.load_state_dict(state, strict=False)
+    if missing or unexpected:
+        raise RuntimeError(
+            f"weights do not match the architecture: missing {sorted(missing)[:5]}, "
+            f"unexpected {sorted(unexpected)[:5]}; was the checkpoint written by another sasi_zoo version?"
+        )
+
+
+def _download(repo: str) -> Path:
+    from huggingface_hub import snapshot_download
+    from huggingface_hub.errors import LocalEntryNotFoundError
+
+    repo_id, _, revision = repo.partition("@")
+    try:
+        files = [CONFIG_NAME, WEIGHTS_NAME]
+        return Path(snapshot_download(repo_id, revision=revision or None, allow_patterns=files))
+    except LocalEntryNotFoundError as err:
+        raise FileNotFoundError(
+            f"{repo!r} is neither a local folder nor a cached Hub repository, and the Hub cannot be reached "
+            "(HF_HUB_OFFLINE is set or there is no network). Download the folder elsewhere and pass its path."
+        ) from err
+
+
+def _atomic_write(target: Path, write: Any) -> None:
+    fd, tmp = tempfile.mkstemp(dir=target.parent, prefix=f".{target.name}.")
+    os.close(fd)
+    try:
+        write(Path(tmp))
+        os.replace(tmp, target)
+    finally:
+        if os.path.exists(tmp):
+            os.unlink(tmp)
