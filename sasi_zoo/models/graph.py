@@ -152,3 +152,43 @@ def hop_adjacency(layout: Layout | str = "ntu25", num_hops: int = 1) -> np.ndarr
     layout = get_layout(layout) if isinstance(layout, str) else layout
     dist = hop_distance(layout.num_joints, layout.inward, num_hops)
     return (dist <= num_hops).astype(np.float32)
+
+
+def ntu25_hyperformer_layout() -> Layout:
+    """NTU-25 with each hand tip and thumb attached to its hand joint (Hyperformer / BlockGCN edges).
+
+    The official BlockGCN graph uses ``(22, 8), (23, 8), (24, 12), (25, 12)`` (1-based) where CTR-GCN uses
+    ``(22, 23), (23, 8), (24, 25), (25, 12)``; the other 20 edges are shared. Its hop distances reach 11
+    (CTR-GCN's graph: 12), which sizes BlockGCN's hop-encoding table.
+    """
+    hand_edges = ((22, 8), (23, 8), (24, 12), (25, 12))
+    shared = tuple(e for e in NTU25_INWARD_1BASED if e[0] not in (22, 23, 24, 25))
+    return Layout(
+        name="ntu25_hyperformer",
+        num_joints=25,
+        inward=tuple((i - 1, j - 1) for i, j in shared + hand_edges),
+        center=20,
+    )
+
+
+def random_graph(
+    num_joints: int, num_subsets: int = 8, std: float = 0.02, offset: float = 0.04
+) -> np.ndarray:
+    """PYSKL's ``mode='random'`` graph (DG-STGCN, ProtoGCN): ``offset + std * N(0, 1)``, ``(K, V, V)``.
+
+    It has no skeleton prior at all; like upstream it is drawn from NumPy's global generator, which
+    ``lightning.seed_everything`` seeds.
+    """
+    return (np.random.randn(num_subsets, num_joints, num_joints) * std + offset).astype(np.float32)
+
+
+def symmetric_normalized_adjacency(layout: Layout | str = "ntu25", self_weight: float = 2.0) -> np.ndarray:
+    """``D^-1/2 (A + w I) D^-1/2`` of the undirected skeleton, degrees counting the self weight ``w``.
+
+    InfoGCN / InfoGCN++'s ``A_norm`` (``w = 2``); symmetric, so the ``x A`` / ``A x`` conventions agree.
+    """
+    layout = get_layout(layout) if isinstance(layout, str) else layout
+    v = layout.num_joints
+    a = edge2mat(layout.neighbor, v) + self_weight * np.eye(v, dtype=np.float32)
+    d = 1.0 / np.sqrt(a.sum(1))
+    return (d[:, None] * a * d[None, :]).astype(np.float32)

@@ -1,0 +1,36 @@
+# DeGCN (Myung et al., IEEE TIP 2024), Table I row: trained on 100% of each sequence, tested at OR 25/50/75/100.
+# Official config (WoominM/DeGCN_pytorch config/nturgbd120-cross-subject/default.yaml): two jointly trained
+# streams (CE with label smoothing 0.1 on each, logits summed), SGD lr 0.1 (nesterov, momentum 0.9,
+# weight decay 4e-4), batch 64, 80 epochs, 5 warm-up epochs.
+# Schedule: upstream is a hybrid, a cosine lr = 0.1 * (1 + cos(pi (e - 5) / 60)) / 2 for epochs 5-52 (while it
+# stays above 0.01), then the steps 0.1 * 0.1^#{35, 60, 75 <= e}: 0.01 until 59, 1e-3 until 74, 1e-4 after.
+# The task has no such schedule yet, so this recipe uses warm-up + the official steps [35, 60, 75]; epochs
+# 53-79 match exactly, epochs 5-52 run at the cosine's start value 0.1 (0.01 from epoch 35).
+# T = 500 frames of BABEL with the timestamp channel (upstream: 64-frame crops).
+seed_everything: 0
+trainer:
+  max_epochs: 80
+model:
+  class_path: sasi_zoo.tasks.RecognitionTask
+  init_args:
+    model: degcn
+    model_args: {num_streams: 2, eta: 4, drop_out: 0.0}
+    optimizer: sgd
+    lr: 0.1
+    momentum: 0.9
+    nesterov: true
+    weight_decay: 0.0004
+    lr_schedule: multistep
+    warmup_epochs: 5
+    milestones: [35, 60, 75]
+    lr_gamma: 0.1
+    label_smoothing: 0.1
+data:
+  class_path: sasi_zoo.data.BabelDataModule
+  init_args:
+    root: data/babel
+    num_frames: 500
+    use_timestamp: true
+    batch_size: 64
+    train_ratio: 1.0
+    test_ratios: [0.25, 0.5, 0.75, 1.0]

@@ -1,0 +1,29 @@
+# base: recipes/shiftgcn.yaml (official settings and their differences are described there)
+# Table I, separately trained OR variant: trained and tested on the first 25% of each sequence.
+seed_everything: 0
+trainer:
+  max_epochs: 140
+model:
+  class_path: sasi_zoo.tasks.RecognitionTask
+  init_args:
+    model: shiftgcn
+    model_args: {drop_out: 0.0}
+    optimizer: sgd
+    lr: 0.1
+    momentum: 0.9
+    nesterov: true
+    weight_decay: 0.0001
+    lr_schedule: multistep
+    warmup_epochs: 0
+    milestones: [60, 80, 100]
+    lr_gamma: 0.1
+    label_smoothing: 0.0
+data:
+  class_path: sasi_zoo.data.BabelDataModule
+  init_args:
+    root: data/babel
+    num_frames: 500
+    use_timestamp: true
+    batch_size: 64
+    train_ratio: 0.25
+    test_ratios: [0.25]

@@ -1,0 +1,42 @@
+# Quick CPU SASI + CTR-GCN with the paper's sub-action source: the frozen quick FACT segmenter trained by
+# `python -m sasi_zoo fit recipes/segmenter/fact_quick.yaml` (runs/segmenter/fact_quick; its newest best
+# checkpoint is used, the input resampled to the segmenter's own frame count).
+# Same data, backbone (recipes/quickstart.yaml's CTR-GCN) and budget as recipes/quick/ctrgcn.yaml; the text
+# branch is a small CLIP-style tower (width 64, 2 layers, 4 heads, CLIP's BPE tokenizer, random init).
+seed_everything: 0
+trainer:
+  max_epochs: 12
+  log_every_n_steps: 10
+  default_root_dir: runs/quick/sasi_ctrgcn
+model:
+  class_path: sasi_zoo.tasks.sasi.SASITask
+  init_args:
+    model: sasi_ctrgcn
+    model_args:
+      backbone_args: {base_channels: 16, stage_blocks: [2, 2, 2]}
+      text_encoder: clip
+      text_config: {width: 64, layers: 2, heads: 4}
+      fusion: xattn_res
+      lambda_recog: 1.0
+      lambda_semantic: 1.0
+    sub_action_source: segmenter
+    segmenter_checkpoint: runs/segmenter/fact_quick
+    optimizer: sgd
+    lr: 0.1
+    momentum: 0.9
+    nesterov: true
+    weight_decay: 0.0004
+    lr_schedule: cosine
+    warmup_epochs: 1
+    label_smoothing: 0.0
+data:
+  class_path: sasi_zoo.data.BabelDataModule
+  init_args:
+    root: data/synthetic
+    synthesize_if_missing: true
+    num_frames: 48
+    use_timestamp: true
+    batch_size: 32
+    eval_batch_size: 64
+    train_ratio: 1.0
+    test_ratios: [0.25, 0.5, 0.75, 1.0]

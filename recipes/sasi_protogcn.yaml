@@ -1,0 +1,54 @@
+# SASI + ProtoGCN (Table I, "Skeleton + text"): trained on 100% of each sequence, tested at OR 25/50/75/100.
+# Method and every open choice: docs/sasi.md. The paper trains every model with "the same set of
+# hyperparameters": CTR-GCN's official ones here (SGD lr 0.1, Nesterov, momentum 0.9, weight decay 4e-4,
+# 5 warm-up epochs, steps at 35 and 55, 65 epochs, batch 64), for all three SASI backbones.
+# Text branch: the CLIP ViT-B-32 text tower (63,428,096 parameters), randomly initialised ("following the
+# encoder design of CLIP"); for OpenAI's weights add --model.init_args.model_args.text_pretrained openai
+# (downloads once) or a local file path. The sub-actions come from the frozen FACT segmenter: train it first
+# with `python -m sasi_zoo fit recipes/segmenter/fact.yaml` (it writes runs/segmenter/fact, read here), or
+# pass --model.init_args.segmenter_checkpoint PATH (a .ckpt or a run folder).
+# Run: python -m sasi_zoo fit recipes/sasi_protogcn.yaml --data.root /path/to/babel
+seed_everything: 0
+trainer:
+  max_epochs: 65
+model:
+  class_path: sasi_zoo.tasks.sasi.SASITask
+  init_args:
+    model: sasi_protogcn
+    model_args:
+      backbone_args: {drop_out: 0.0}
+      text_encoder: clip
+      text_config: ViT-B-32
+      text_pretrained: null
+      freeze_text: false
+      text_source: text
+      fusion: xattn_res
+      num_heads: 1
+      fusion_dropout: 0.1
+      semantic_dropout: 0.1
+      lambda_recog: 1.0
+      lambda_semantic: 1.0
+    sub_action_source: segmenter
+    segmenter_checkpoint: runs/segmenter/fact
+    segmentation_accuracy: 1.0
+    error_seed: 0
+    text_lr_ratio: 1.0
+    optimizer: sgd
+    lr: 0.1
+    momentum: 0.9
+    nesterov: true
+    weight_decay: 0.0004
+    lr_schedule: multistep
+    warmup_epochs: 5
+    milestones: [35, 55]
+    lr_gamma: 0.1
+    label_smoothing: 0.0
+data:
+  class_path: sasi_zoo.data.BabelDataModule
+  init_args:
+    root: data/babel
+    num_frames: 500
+    use_timestamp: true
+    batch_size: 64
+    train_ratio: 1.0
+    test_ratios: [0.25, 0.5, 0.75, 1.0]

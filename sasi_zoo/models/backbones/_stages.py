@@ -1,0 +1,54 @@
+"""Pieces shared by the ST-GCN family (ST-GCN, 2s-AGCN, Shift-GCN): the block plan and the data BN.
+
+All three stack ten blocks ``3 -> 64 (no residual), 64 x3, 64 -> 128 (stride 2), 128 x2, 128 -> 256
+(stride 2), 256 x2``, i.e. ``stage_blocks = (4, 3, 3)`` with ``base_channels = 64``; the first block of
+every later stage doubles the width and halves the frames. Smaller plans build the test-sized versions.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from typing import NamedTuple
+
+from torch import Tensor, nn
+
+OFFICIAL_STAGE_BLOCKS: tuple[int, ...] = (4, 3, 3)
+
+
+class BlockSpec(NamedTuple):
+    in_channels: int
+    out_channels: int
+    stride: int
+    residual: bool
+
+
+def block_plan(in_channels: int, base_channels: int, stage_blocks: Sequence[int]) -> list[BlockSpec]:
+    """The (C_in, C_out, stride, residual) of every block; the very first block has no residual."""
+    if not stage_blocks or min(stage_blocks) < 1:
+        raise ValueError(f"stage_blocks must list at least one block per stage, got {list(stage_blocks)}")
+    plan: list[BlockSpec] = []
+    c_in = in_channels
+    for stage, n_blocks in enumerate(stage_blocks):
+        c_out = base_channels * 2**stage
+        for i in range(n_blocks):
+            plan.append(BlockSpec(c_in, c_out, 2 if stage > 0 and i == 0 else 1, bool(plan)))
+            c_in = c_out
+    return plan
+
+
+def person_data_bn(x: Tensor, bn: nn.BatchNorm1d) -> Tensor:
+    """2s-AGCN-style data BN over ``M*V*C`` channels (own statistics per person slot), then persons
+    folded into the batch: ``(N, C, T, V, M) -> (N*M, C, T, V)``."""
+    n, c, t, v, m = x.shape
+    if bn.num_features != m * v * c:
+        raise ValueError(
+            f"data BN was built for {bn.num_features} = M*V*C channels but the input has M={m}, V={v}, "
+            f"C={c}; build the model with num_persons={m}"
+        )
+    x = bn(x.permute(0, 4, 3, 1, 2).reshape(n, m * v * c, t))
+    return x.reshape(n, m, v, c, t).permute(0, 1, 3, 4, 2).reshape(n * m, c, t, v)
+
+
+def check_graph(num_joints: int, layout_joints: int, graph: str) -> None:
+    if layout_joints != num_joints:
+        raise ValueError(f"graph {graph!r} has {layout_joints} joints but num_joints={num_joints}")

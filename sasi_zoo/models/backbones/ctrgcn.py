@@ -1,0 +1,243 @@
+"""CTR-GCN: channel-wise topology refinement graph convolution.
+
+Paper: Y. Chen, Z. Zhang, C. Yuan, B. Li, Y. Deng, W. Hu, "Channel-wise Topology Refinement Graph
+Convolution for Skeleton-Based Action Recognition", ICCV 2021.
+Official code: https://github.com/Uason-Chen/CTR-GCN (``model/ctrgcn.py::Model``, CC BY-NC 4.0); this is
+an independent re-implementation from notes (``shared/research/baselines_a.md`` section 4).
+
+Faithful to the official network: the same ten blocks (``stage_blocks=[4, 3, 3]``), the same
+parameter tensors (1,446,522 parameters with 60 classes, 3 channels, 25 joints and one person; 1,461,942
+with 120 classes) and the same initialisation (kaiming fan-out convs, GCN-output BN gamma 1e-6, MS-TCN BN
+gamma ~ N(1, 0.02), classifier ~ N(0, sqrt(2 / classes))).
+
+Deviations, all off the official path unless the corresponding option is changed:
+
+* ``in_channels`` other than 3 or 9 (4 with the SASI timestamp channel): the official rule
+  ``rel = in_channels // 8`` gives zero relation channels for the raw input, which cannot be built. The
+  input block always uses the official raw-input width ``rel = 8``; deeper blocks keep ``in // 8``
+  (at least 1, so that test-sized ``base_channels`` below 8 still build).
+* ``base_channels`` and ``stage_blocks`` are options (the official code hard-codes 64 and ten blocks) so
+  that CPU- and test-sized versions exist; the defaults are the official values.
+* ``num_persons`` defaults to 1 (BABEL); the official NTU configs use 2 (1,446,672 parameters).
+* ``forward_features`` returns the last block's map ``(N, M, D, T', V')`` before pooling (the official
+  forward pools inside); the head (mean over T'V', then M, dropout, linear) is unchanged.
+"""
+
+from __future__ import annotations
+
+import math
+
+import torch
+from torch import Tensor, nn
+
+from sasi_zoo.models.backbones.base import SkeletonBackbone, bn_init, check_input, conv_init
+from sasi_zoo.models.graph import get_layout, spatial_graph
+from sasi_zoo.models.registry import register_model
+
+
+def _ms_tcn_init(module: nn.Module) -> None:
+    """The MS-TCN's own initialisation: kaiming fan-out convs with zero bias, BN gamma ~ N(1, 0.02)."""
+    if isinstance(module, nn.Conv2d):
+        conv_init(module)
+    elif isinstance(module, nn.BatchNorm2d):
+        nn.init.normal_(module.weight, 1.0, 0.02)
+        nn.init.zeros_(module.bias)
+
+
+class CTRGC(nn.Module):
+    """Channel-wise topology refinement for one adjacency subset.
+
+    ``Q = alpha * conv4(tanh(pool_T(conv1 x)_u - pool_T(conv2 x)_v)) + A`` gives one ``V x V`` topology per
+    output channel, applied to ``conv3 x`` as ``out[n, c, t, u] = sum_v Q[n, c, u, v] x3[n, c, t, v]``.
+    """
+
+    def __init__(self, in_channels: int, out_channels: int, rel_channels: int) -> None:
+        super().__init__()
+        self.conv1 = nn.Conv2d(in_channels, rel_channels, 1)
+        self.conv2 = nn.Conv2d(in_channels, rel_channels, 1)
+        self.conv3 = nn.Conv2d(in_channels, out_channels, 1)
+        self.conv4 = nn.Conv2d(rel_channels, out_channels, 1)
+        for conv in (self.conv1, self.conv2, self.conv3, self.conv4):
+            conv_init(conv)
+
+    def forward(self, x: Tensor, a: Tensor, alpha: Tensor) -> Tensor:
+        x1 = self.conv1(x).mean(dim=-2)  # (N, R, V): pooled over time before the relation
+        x2 = self.conv2(x).mean(dim=-2)
+        relation = torch.tanh(x1.unsqueeze(-1) - x2.unsqueeze(-2))  # (N, R, V, V)
+        topology = self.conv4(relation) * alpha + a[None, None]  # (N, C_out, V, V)
+        return torch.einsum("ncuv,nctv->nctu", topology, self.conv3(x))
+
+
+class UnitGCN(nn.Module):
+    """Sum of the K subset CTRGCs on a learnable ``PA`` (initialised to A), BN (gamma 1e-6), residual,
+    ReLU."""
+
+    def __init__(self, in_channels: int, out_channels: int, adjacency: Tensor, rel_channels: int) -> None:
+        super().__init__()
+        self.convs = nn.ModuleList(
+            CTRGC(in_channels, out_channels, rel_channels) for _ in range(adjacency.shape[0])
+        )
+        self.PA = nn.Parameter(adjacency.clone())
+        self.alpha = nn.Parameter(torch.zeros(1))
+        self.bn = nn.BatchNorm2d(out_channels)
+        if in_channels != out_channels:
+            self.down: nn.Module = nn.Sequential(
+                nn.Conv2d(in_channels, out_channels, 1), nn.BatchNorm2d(out_channels)
+            )
+            conv_init(self.down[0])
+            bn_init(self.down[1], 1)
+        else:
+            self.down = nn.Identity()
+        bn_init(self.bn, 1e-6)
+        self.relu = nn.ReLU(inplace=True)
+
+    def forward(self, x: Tensor) -> Tensor:
+        y = sum(conv(x, self.PA[k], self.alpha) for k, conv in enumerate(self.convs))
+        return self.relu(self.bn(y) + self.down(x))
+
+
+class MultiScaleTCN(nn.Module):
+    """Four parallel temporal branches of ``channels / 4`` each (two dilated 5x1 convs, a max-pool and a
+    strided 1x1), concatenated; no inner residual, no final activation."""
+
+    def __init__(
+        self, channels: int, stride: int = 1, kernel_size: int = 5, dilations: tuple[int, ...] = (1, 2)
+    ) -> None:
+        super().__init__()
+        num_branches = len(dilations) + 2
+        if channels % num_branches:
+            raise ValueError(f"CTR-GCN's MS-TCN needs channels divisible by {num_branches}, got {channels}")
+        b = channels // num_branches
+
+        def entry() -> list[nn.Module]:
+            return [nn.Conv2d(channels, b, 1), nn.BatchNorm2d(b), nn.ReLU(inplace=True)]
+
+        branches: list[nn.Module] = []
+        for d in dilations:
+            pad = (kernel_size + (kernel_size - 1) * (d - 1) - 1) // 2
+            conv = nn.Conv2d(b, b, (kernel_size, 1), padding=(pad, 0), stride=(stride, 1), dilation=(d, 1))
+            branches.append(nn.Sequential(*entry(), conv, nn.BatchNorm2d(b)))
+        pool = nn.MaxPool2d((3, 1), stride=(stride, 1), padding=(1, 0))
+        branches.append(nn.Sequential(*entry(), pool, nn.BatchNorm2d(b)))
+        branches.append(nn.Sequential(nn.Conv2d(channels, b, 1, stride=(stride, 1)), nn.BatchNorm2d(b)))
+        self.branches = nn.ModuleList(branches)
+        self.apply(_ms_tcn_init)
+
+    def forward(self, x: Tensor) -> Tensor:
+        return torch.cat([branch(x) for branch in self.branches], dim=1)
+
+
+class TCNGCNBlock(nn.Module):
+    """``ReLU(MS-TCN(UnitGCN(x)) + residual(x))``; the residual is none, identity or a strided 1x1 conv
+    + BN."""
+
+    def __init__(
+        self,
+        in_channels: int,
+        out_channels: int,
+        adjacency: Tensor,
+        rel_channels: int,
+        stride: int = 1,
+        residual: bool = True,
+    ) -> None:
+        super().__init__()
+        self.gcn = UnitGCN(in_channels, out_channels, adjacency, rel_channels)
+        self.tcn = MultiScaleTCN(out_channels, stride=stride)
+        self.relu = nn.ReLU(inplace=True)
+        self.residual: nn.Module | None
+        if not residual:
+            self.residual = None
+        elif in_channels == out_channels and stride == 1:
+            self.residual = nn.Identity()
+        else:
+            conv = nn.Conv2d(in_channels, out_channels, 1, stride=(stride, 1))
+            bn = nn.BatchNorm2d(out_channels)
+            conv_init(conv)
+            bn_init(bn, 1)
+            self.residual = nn.Sequential(conv, bn)
+
+    def forward(self, x: Tensor) -> Tensor:
+        y = self.tcn(self.gcn(x))
+        if self.residual is not None:
+            y = y + self.residual(x)
+        return self.relu(y)
+
+
+class CTRGCN(SkeletonBackbone):
+    """CTR-GCN backbone: data BN over (M, V, C), stages of ``TCNGCNBlock`` s, mean-pool head."""
+
+    def __init__(
+        self,
+        num_classes: int = 60,
+        in_channels: int = 3,
+        num_joints: int = 25,
+        num_persons: int = 1,
+        graph: str = "ntu25",
+        base_channels: int = 64,
+        stage_blocks: tuple[int, ...] | list[int] = (4, 3, 3),
+        drop_out: float = 0.0,
+    ) -> None:
+        super().__init__()
+        layout = get_layout(graph)
+        if layout.num_joints != num_joints:
+            raise ValueError(f"graph {graph!r} has {layout.num_joints} joints but num_joints={num_joints}")
+        if not stage_blocks or min(stage_blocks) < 1:
+            raise ValueError(f"stage_blocks must list at least one block per stage, got {list(stage_blocks)}")
+        self.num_classes = num_classes
+        self.in_channels = in_channels
+        self.num_joints = num_joints
+        self.num_persons = num_persons
+        adjacency = torch.from_numpy(spatial_graph(layout))
+
+        self.data_bn = nn.BatchNorm1d(num_persons * in_channels * num_joints)
+        bn_init(self.data_bn, 1)
+        blocks: list[nn.Module] = []
+        c_in = in_channels
+        for stage, n_blocks in enumerate(stage_blocks):
+            c_out = base_channels * 2**stage
+            for i in range(n_blocks):
+                first = not blocks
+                rel = 8 if first else max(1, c_in // 8)
+                stride = 2 if stage > 0 and i == 0 else 1
+                blocks.append(TCNGCNBlock(c_in, c_out, adjacency, rel, stride=stride, residual=not first))
+                c_in = c_out
+        self.blocks = nn.Sequential(*blocks)
+        self.feature_dim = c_in
+        self.drop_out = nn.Dropout(drop_out) if drop_out else nn.Identity()
+        self.fc = nn.Linear(c_in, num_classes)
+        nn.init.normal_(self.fc.weight, 0, math.sqrt(2.0 / num_classes))
+        nn.init.zeros_(self.fc.bias)
+
+    def forward_features(self, x: Tensor) -> Tensor:
+        check_input(x, self.in_channels, self.num_joints)
+        n, c, t, v, m = x.shape
+        if m != self.num_persons:
+            raise ValueError(f"CTR-GCN was built for num_persons={self.num_persons}, got M={m}")
+        x = x.permute(0, 4, 3, 1, 2).reshape(n, m * v * c, t)
+        x = self.data_bn(x).reshape(n, m, v, c, t).permute(0, 1, 3, 4, 2).reshape(n * m, c, t, v)
+        x = self.blocks(x)
+        return x.reshape(n, m, *x.shape[1:])
+
+
+@register_model(tiny={"base_channels": 8, "stage_blocks": [1, 1, 1]})
+def ctrgcn(
+    num_classes: int = 60,
+    in_channels: int = 3,
+    num_joints: int = 25,
+    num_persons: int = 1,
+    graph: str = "ntu25",
+    base_channels: int = 64,
+    stage_blocks: list[int] | None = None,
+    drop_out: float = 0.0,
+) -> CTRGCN:
+    """CTR-GCN (ICCV 2021) with the official ten-block layout unless ``stage_blocks`` says otherwise."""
+    return CTRGCN(
+        num_classes=num_classes,
+        in_channels=in_channels,
+        num_joints=num_joints,
+        num_persons=num_persons,
+        graph=graph,
+        base_channels=base_channels,
+        stage_blocks=tuple(stage_blocks) if stage_blocks is not None else (4, 3, 3),
+        drop_out=drop_out,
+    )

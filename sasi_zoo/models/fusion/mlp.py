@@ -1,0 +1,53 @@
+"""``MLP_1`` of SASI: the transformation of the sub-action embeddings before fusion.
+
+Paper (Cross-Modal Fusion): "MLP_1 is a multilayer perceptron with batch normalization, ReLU, and
+dropout layers. We use MLP_1 to ... make its shape match the skeleton-based feature"; and (Semantic-Aware
+Multi-Task Learning) "for MLP_1 ... we apply multiple ReLU activations with batch normalization".
+Implemented as two blocks ``Linear -> BatchNorm1d -> ReLU -> Dropout`` mapping the text width to the
+backbone's feature width ``D`` (hidden width ``D``; the paper gives no sizes).
+
+Open choice (documented in docs/sasi.md): ``T_sub`` is one pooled embedding per sub-action slot,
+``(N, L, D_text)``, and the MLP acts on the feature axis of each slot; the batch-norm statistics are
+taken over the real (unmasked) slots only, so that the amount of ``"none"`` padding, which changes with
+the observation ratio, does not shift them. The paper's "stretching the context length to match the
+sequence length dimension of X^(N)" is met by the attention: its output has the query's sequence length
+``T'`` (see ``cross_attention.py``).
+"""
+
+from __future__ import annotations
+
+from torch import Tensor, nn
+
+
+class SubActionMLP(nn.Module):
+    def __init__(
+        self, in_dim: int, out_dim: int, hidden_dim: int | None = None, dropout: float = 0.1
+    ) -> None:
+        super().__init__()
+        hidden_dim = hidden_dim or out_dim
+        self.out_dim = out_dim
+        self.net = nn.Sequential(
+            nn.Linear(in_dim, hidden_dim),
+            nn.BatchNorm1d(hidden_dim),
+            nn.ReLU(inplace=True),
+            nn.Dropout(dropout),
+            nn.Linear(hidden_dim, out_dim),
+            nn.BatchNorm1d(out_dim),
+            nn.ReLU(inplace=True),
+            nn.Dropout(dropout),
+        )
+
+    def forward(self, t_sub: Tensor, sub_mask: Tensor) -> Tensor:
+        """``(N, L, D_text), (N, L) bool -> (N, L, out_dim)``; masked slots are zero."""
+        use = sub_mask
+        if self.training and int(sub_mask.sum()) < 2:  # batch norm needs two values: use every slot
+            use = sub_mask.new_ones(sub_mask.shape)
+        out = t_sub.new_zeros(*sub_mask.shape, self.out_dim)
+        out[use] = self.net(t_sub[use])
+        return out * sub_mask.unsqueeze(-1).to(out.dtype)
+
+
+def masked_mean(t: Tensor, mask: Tensor) -> Tensor:
+    """Mean over the slot axis of ``(N, L, D)`` using the real slots ``(N, L)`` only -> ``(N, D)``."""
+    m = mask.unsqueeze(-1).to(t.dtype)
+    return (t * m).sum(dim=1) / m.sum(dim=1).clamp_min(1.0)

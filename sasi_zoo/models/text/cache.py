@@ -1,0 +1,108 @@
+"""Cost control for the text branch: embed a label vocabulary by index, each distinct label once.
+
+SASI embeds, at every step, the text of every sub-action slot of every sample (``T_sub``) and the
+holistic label of every sample (``T_hol``). Most of those are repeats (the padding ``"none"`` above
+all), so ``LabelEmbedder``
+
+* tokenizes the whole vocabulary once at construction (a non-persistent buffer);
+* while the encoder trains, encodes only the distinct indices of the call and gathers the result
+  (gradients reach the encoder exactly as if every slot had been encoded on its own), with the
+  context trimmed to the longest selected label (exact, see ``clip_text.py``);
+* when the encoder is frozen, or in eval mode, looks the embeddings up in a table of the whole
+  vocabulary, computed once without gradients (dropped by every training-mode call and when weights
+  load). Staleness is tracked by the calls, not by ``train()``: Lightning restores module modes by
+  setting ``.training`` directly, without calling ``train()``.
+
+``source="onehot"`` is the "w/o text retrieval" ablation (Table V): no label text, no tokenizer; the
+class index as a one-hot vector is mapped by a learned linear embedding (``nn.Embedding``, the same
+map) to one input position of the encoder and encoded by its transformer and final norm.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import torch
+from torch import Tensor, nn
+
+from sasi_zoo.models.text.base import TextEncoder
+
+TABLE_CHUNK = 256
+
+
+def build_text_encoder(name: str = "clip", **kwargs: Any) -> TextEncoder:
+    """``"clip"`` (``ClipTextEncoder(config, pretrained, quick_gelu, trim_context)``) or ``"sbert"``."""
+    if name == "clip":
+        from sasi_zoo.models.text.clip_text import ClipTextEncoder
+
+        return ClipTextEncoder(**kwargs)
+    if name == "sbert":
+        from sasi_zoo.models.text.sbert_text import SbertTextEncoder
+
+        return SbertTextEncoder(**kwargs)
+    raise ValueError(f"unknown text encoder {name!r}; choose 'clip' or 'sbert'")
+
+
+class LabelEmbedder(nn.Module):
+    """Embeddings ``(*shape, D)`` for label indices ``(*shape)`` into ``texts`` (see the module doc)."""
+
+    def __init__(self, encoder: TextEncoder, texts: list[str], source: str = "text") -> None:
+        super().__init__()
+        if source not in ("text", "onehot"):
+            raise ValueError(f"text_source must be 'text' or 'onehot', got {source!r}")
+        if not texts:
+            raise ValueError("the label vocabulary is empty: label_maps gave no texts")
+        self.encoder = encoder
+        self.source = source
+        self.vocab_size = len(texts)
+        self.output_dim = encoder.output_dim
+        self._token_keys: list[str] = []
+        if source == "text":
+            for key, value in encoder.tokenize(list(texts)).items():
+                self.register_buffer(f"tokens_{key}", value, persistent=False)
+                self._token_keys.append(key)
+        else:
+            self.onehot = nn.Embedding(len(texts), encoder.embed_width)
+        self._table: Tensor | None = None
+
+    @property
+    def frozen(self) -> bool:
+        return not any(p.requires_grad for p in self.parameters())
+
+    def encode_ids(self, ids: Tensor) -> Tensor:
+        """Encode the (distinct) vocabulary indices ``ids`` ``(U,) -> (U, D)``."""
+        if self.source == "onehot":
+            return self.encoder.encode_embeds(self.onehot(ids).unsqueeze(1))
+        tokens = {k: getattr(self, f"tokens_{k}") for k in self._token_keys}
+        return self.encoder.encode(self.encoder.select(tokens, ids))
+
+    def table(self) -> Tensor:
+        """The embeddings of the whole vocabulary, computed once without gradients, encoder in eval mode."""
+        device = self.encoder_device()
+        if self._table is None or self._table.device != device:
+            ids = torch.arange(self.vocab_size, device=device)
+            was_training = self.encoder.training
+            self.encoder.eval()
+            try:
+                with torch.no_grad():
+                    self._table = torch.cat([self.encode_ids(c) for c in ids.split(TABLE_CHUNK)])
+            finally:
+                self.encoder.train(was_training)
+        return self._table
+
+    def encoder_device(self) -> torch.device:
+        return next(self.parameters()).device
+
+    def forward(self, labels: Tensor) -> Tensor:
+        if labels.numel() and (int(labels.min()) < 0 or int(labels.max()) >= self.vocab_size):
+            low, high = int(labels.min()), int(labels.max())
+            raise IndexError(f"label index out of range [0, {self.vocab_size}): got {low}..{high}")
+        if not self.training or self.frozen:
+            return self.table()[labels]
+        self._table = None  # a training step changes the weights: the table is stale from here on
+        uniq, inverse = labels.unique(return_inverse=True)
+        return self.encode_ids(uniq)[inverse]
+
+    def _load_from_state_dict(self, *args: Any, **kwargs: Any) -> None:
+        self._table = None
+        super()._load_from_state_dict(*args, **kwargs)

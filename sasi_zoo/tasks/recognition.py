@@ -1,0 +1,228 @@
+"""``RecognitionTask``: the thin LightningModule around any registered recognition network.
+
+The network (``self.net``) is a plain ``nn.Module`` built by ``create_model(model, **model_args)`` with the
+DataModule's ``num_classes`` and ``in_channels``; everything the task adds is training plumbing:
+
+* ``shared_step(batch) -> (logits, {name: loss})``: the one hook subclasses (SASI, GAP) override; by
+  default ``self.net.forward_train(x, y, label_smoothing)``. The loss is the sum of the dict; every term is
+  logged as ``<stage>/loss_<name>``.
+* the metric set of ``sasi_zoo.metrics.recognition_metrics`` on train, val and on every test loader: the
+  DataModule gives one test loader per observation ratio, logged as ``test/top1@or25`` and so on, and a
+  test run writes ``<log_dir>/test_results.json``.
+* SGD (Nesterov) or AdamW with the official per-epoch warm-up + multi-step (or cosine) schedule.
+
+``save_hyperparameters()`` stores every argument, the label maps included, so that
+``RecognitionTask.load_from_checkpoint(path)`` rebuilds the same network.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import tempfile
+from collections.abc import Sequence
+from pathlib import Path
+from typing import Any
+
+import lightning.pytorch as pl
+import torch
+from lightning.pytorch.utilities import rank_zero_info
+from torch import Tensor, nn
+
+from sasi_zoo.metrics import recognition_metrics
+from sasi_zoo.models.backbones.base import count_parameters
+from sasi_zoo.models.registry import create_model
+from sasi_zoo.tasks.optim import OptimizerName, ScheduleName, build_optimizer, lr_factor
+
+LINKED_ARGS = ("num_classes", "in_channels", "num_sub_actions", "max_sub_actions", "label_maps")
+RESULTS_FILENAME = "test_results.json"
+
+
+def ratio_tag(ratio: float) -> str:
+    """``0.25 -> "or25"``: the suffix of the per-ratio metric names and result keys."""
+    return f"or{round(float(ratio) * 100)}"
+
+
+class RecognitionTask(pl.LightningModule):
+    """Train, validate and test a registered network on holistic action labels.
+
+    Args:
+        model: registered network name (``sasi_zoo.list_models()``).
+        model_args: builder keyword arguments other than ``num_classes`` and ``in_channels``.
+        num_classes, in_channels, num_sub_actions, max_sub_actions, label_maps: linked from the DataModule
+            by the CLI; this task uses the first two and stores the label maps with the checkpoint.
+        optimizer: ``"sgd"`` (momentum, Nesterov) or ``"adamw"``.
+        lr, momentum, nesterov, weight_decay: optimiser settings (CTR-GCN's official values by default).
+        lr_schedule: ``"multistep"`` (warm-up then ``lr_gamma`` at each of ``milestones``) or ``"cosine"``
+            (warm-up then a half-cosine to 0 at ``trainer.max_epochs``); the LR is set once per epoch.
+        warmup_epochs: linear warm-up epochs (``lr * (e + 1) / warmup_epochs``); 0 for none.
+        label_smoothing: passed to the network's ``forward_train``.
+    """
+
+    def __init__(
+        self,
+        model: str = "ctrgcn",
+        model_args: dict[str, Any] | None = None,
+        num_classes: int = 60,
+        in_channels: int = 3,
+        num_sub_actions: int = 1,
+        max_sub_actions: int = 1,
+        label_maps: dict[str, list[str]] | None = None,
+        optimizer: OptimizerName = "sgd",
+        lr: float = 0.1,
+        momentum: float = 0.9,
+        nesterov: bool = True,
+        weight_decay: float = 4e-4,
+        lr_schedule: ScheduleName = "multistep",
+        warmup_epochs: int = 5,
+        milestones: Sequence[int] = (35, 55),
+        lr_gamma: float = 0.1,
+        label_smoothing: float = 0.0,
+    ) -> None:
+        super().__init__()
+        self.save_hyperparameters()
+        clash = sorted(set(model_args or {}) & {"num_classes", "in_channels"})
+        if clash:
+            raise ValueError(
+                f"model_args sets {clash}: these come from the data (data.num_classes, data.use_timestamp) "
+                "or the task's own num_classes / in_channels; remove them from model_args"
+            )
+        self.net = self.build_net()
+        self.train_metrics = recognition_metrics(num_classes, prefix="train/")
+        self.val_metrics = recognition_metrics(num_classes, prefix="val/")
+        self.test_metrics = nn.ModuleDict()
+
+    # --- network -----------------------------------------------------------------------------------------
+    def build_net(self) -> nn.Module:
+        """The plain network; subclasses that wrap a backbone (SASI, GAP) override this."""
+        hp = self.hparams
+        return create_model(
+            hp.model, num_classes=hp.num_classes, in_channels=hp.in_channels, **(hp.model_args or {})
+        )
+
+    def forward(self, x: Tensor) -> Tensor:
+        return self.net(x)
+
+    def shared_step(self, batch: dict[str, Tensor]) -> tuple[Tensor, dict[str, Tensor]]:
+        """Logits and every weighted loss term of one batch (in the zoo's batch format)."""
+        return self.net.forward_train(batch["x"], batch["y"], self.hparams.label_smoothing)
+
+    def _step(self, batch: dict[str, Tensor], stage: str) -> tuple[Tensor, Tensor]:
+        logits, losses = self.shared_step(batch)
+        loss = torch.stack(list(losses.values())).sum()
+        n = batch["y"].shape[0]
+        on_step = stage == "train"
+        for name, value in losses.items():
+            self.log(f"{stage}/loss_{name}", value, on_step=False, on_epoch=True, batch_size=n)
+        self.log(f"{stage}/loss", loss, on_step=on_step, on_epoch=True, prog_bar=True, batch_size=n)
+        return logits, loss
+
+    # --- train / val -------------------------------------------------------------------------------------
+    def training_step(self, batch: dict[str, Tensor], batch_idx: int) -> Tensor:
+        logits, loss = self._step(batch, "train")
+        self.train_metrics.update(logits.detach(), batch["y"])
+        self.log_dict(self.train_metrics, on_step=False, on_epoch=True)
+        return loss
+
+    def validation_step(self, batch: dict[str, Tensor], batch_idx: int) -> None:
+        logits, _ = self._step(batch, "val")
+        self.val_metrics.update(logits, batch["y"])
+        self.log_dict(self.val_metrics, on_step=False, on_epoch=True, prog_bar=True)
+
+    # --- test at every observation ratio -----------------------------------------------------------------
+    def _test_ratios(self) -> list[float] | None:
+        datamodule = getattr(self.trainer, "datamodule", None)
+        ratios = getattr(datamodule, "test_ratios", None)
+        return [float(r) for r in ratios] if ratios is not None else None
+
+    def on_test_epoch_start(self) -> None:
+        self.test_metrics = nn.ModuleDict()
+        self._test_ratio_of: dict[str, float] = {}
+
+    def test_step(self, batch: dict[str, Tensor], batch_idx: int, dataloader_idx: int = 0) -> None:
+        ratios = self._test_ratios()
+        ratio = ratios[dataloader_idx] if ratios is not None else float(batch["ratio"][0])
+        tag = ratio_tag(ratio)
+        if tag not in self.test_metrics:
+            self.test_metrics[tag] = recognition_metrics(self.hparams.num_classes).to(self.device)
+            self._test_ratio_of[tag] = ratio
+        logits, _ = self.shared_step(batch)
+        self.test_metrics[tag].update(logits, batch["y"])
+        for name, metric in self.test_metrics[tag].items():
+            # metrics created during the test loop: tell Lightning where each lives
+            attribute = f"test_metrics.{tag}.{name}"
+            self.log(f"test/{name}@{tag}", metric, metric_attribute=attribute, add_dataloader_idx=False)
+
+    def on_test_epoch_end(self) -> None:
+        results: dict[str, dict[str, float]] = {}
+        for tag, metrics in self.test_metrics.items():
+            values = {name: float(metric.compute()) for name, metric in metrics.items()}
+            values["num_samples"] = int(metrics["top1_macro"].support.sum())
+            results[tag] = values
+        if self.trainer.is_global_zero:
+            self._write_results(results)
+
+    def _write_results(self, results: dict[str, dict[str, float]]) -> None:
+        log_dir = Path(self.trainer.log_dir or self.trainer.default_root_dir)
+        payload = {
+            "model": self.hparams.model,
+            "model_args": dict(self.hparams.model_args or {}),
+            "task": type(self).__name__,
+            "num_parameters": count_parameters(self.net),
+            "num_classes": self.hparams.num_classes,
+            "checkpoint": str(self.trainer.ckpt_path) if self.trainer.ckpt_path else None,
+            "test_ratios": {tag: self._test_ratio_of[tag] for tag in results},
+            "metrics": results,
+        }
+        path = write_json_atomic(log_dir / RESULTS_FILENAME, payload)
+        rank_zero_info(format_results(results) + f"\nresults written to {path}")
+
+    # --- predict -----------------------------------------------------------------------------------------
+    def predict_step(
+        self, batch: dict[str, Tensor], batch_idx: int, dataloader_idx: int = 0
+    ) -> dict[str, Tensor]:
+        logits = self(batch["x"])
+        return {"sid": batch["sid"], "ratio": batch["ratio"], "logits": logits, "pred": logits.argmax(dim=1)}
+
+    # --- optimisation ------------------------------------------------------------------------------------
+    def param_groups(self) -> list[dict[str, Any]]:
+        """Parameter groups for the optimiser (one group of every trainable parameter); subclasses may give
+        groups their own ``lr`` (the schedule scales each group's LR by the same factor)."""
+        return [{"params": [p for p in self.parameters() if p.requires_grad]}]
+
+    def configure_optimizers(self) -> dict[str, Any]:
+        hp = self.hparams
+        optimizer = build_optimizer(
+            self.param_groups(), hp.optimizer, hp.lr, hp.momentum, hp.nesterov, hp.weight_decay
+        )
+        factor = lr_factor(
+            hp.lr_schedule, hp.warmup_epochs, hp.milestones, hp.lr_gamma, self.trainer.max_epochs
+        )
+        scheduler = torch.optim.lr_scheduler.LambdaLR(optimizer, factor)
+        return {"optimizer": optimizer, "lr_scheduler": {"scheduler": scheduler, "interval": "epoch"}}
+
+
+def format_results(results: dict[str, dict[str, float]]) -> str:
+    """A small table of the per-ratio test metrics, in percent."""
+    lines = [f"{'observation ratio':<18}{'top-1':>8}{'top-5':>8}{'top-1 macro':>13}{'samples':>9}"]
+    for tag, v in results.items():
+        lines.append(
+            f"{tag:<18}{100 * v['top1']:>8.2f}{100 * v['top5']:>8.2f}{100 * v['top1_macro']:>13.2f}"
+            f"{v['num_samples']:>9d}"
+        )
+    return "\n".join(lines)
+
+
+def write_json_atomic(path: Path, payload: dict[str, Any]) -> Path:
+    """Write ``payload`` as JSON through a temporary file in the same folder, then rename it into place."""
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
+    try:
+        with os.fdopen(fd, "w") as f:
+            json.dump(payload, f, indent=2, sort_keys=False)
+            f.write("\n")
+        os.replace(tmp, path)
+    except BaseException:
+        Path(tmp).unlink(missing_ok=True)
+        raise
+    return path

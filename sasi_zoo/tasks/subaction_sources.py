@@ -1,0 +1,187 @@
+"""Where SASI's sub-action sequence comes from: the frozen segmenter, or ground truth with errors.
+
+* ``SegmenterSource``: the paper's pipeline. A FACT checkpoint (a file, or a run folder: its newest best
+  checkpoint) trained on the same data and split
+  (``python -m sasi_zoo fit recipes/segmenter/fact.yaml``) is loaded with
+  ``sasi_zoo.tasks.segmentation.load_segmenter`` and frozen (``requires_grad=False``; ``predict_sub_actions``
+  runs it in eval mode whatever the task's mode); ``predict_sub_actions(x, valid_len)`` gives the ordered sub-action labels of the observed prefix
+  ("we use the sub-action label outputs without action boundaries").
+* ``GroundTruthSource``: Table III. The batch's ground-truth sequence with action-level errors injected by
+  ``inject_errors`` so that a chosen fraction of the sub-actions is correctly recognised.
+
+Error model of ``inject_errors`` (the paper: errors "applied at the action level to preserve the
+continuity of segmentation outputs ... both the number and class of sub-actions in each sample may
+deviate from the ground truth"): every real ground-truth sub-action is independently wrong with
+probability ``1 - accuracy``; a wrong one is, with probability 1/3 each,
+
+* substituted: replaced by a different, uniformly drawn sub-action class (never ``"none"``);
+* deleted: missed, the sequence gets shorter;
+* over-segmented: replaced by two wrong sub-actions (a substitution plus an insertion), longer.
+
+So the per-action accuracy (the paper's Table II metric: ground-truth sub-actions correctly recognised
+out of all of them) is ``accuracy`` in expectation and the expected length is unchanged. The draws are
+seeded per sample by ``(seed, sid)`` and made slot by slot, so a sample gets the same errors at every
+epoch (a deterministic simulated segmenter) and its shorter observed prefixes get the same errors on
+the slots they share.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import torch
+from torch import Tensor, nn
+
+from sasi_zoo.data.batch import IGNORE_INDEX, NONE_INDEX
+
+SEED_STRIDE = 1_000_003
+SEGMENTER_HELP = (
+    "train the segmenter first with `python -m sasi_zoo fit recipes/segmenter/fact.yaml` (same data and "
+    "split), then pass its checkpoint as --model.init_args.segmenter_checkpoint PATH; or use "
+    "--model.init_args.sub_action_source ground_truth"
+)
+
+
+def corrupt_sequence(labels: list[int], accuracy: float, num_sub_actions: int, seed: int) -> list[int]:
+    """One sample's ground-truth sub-action list with action-level errors (see the module doc)."""
+    if accuracy >= 1.0 or not labels:
+        return list(labels)
+    g = torch.Generator().manual_seed(seed)
+    num_real = num_sub_actions - 1
+    out: list[int] = []
+    for label in labels:  # four uniforms per slot, so a prefix gets the same draws as the whole
+        u_wrong, u_kind, u_a, u_b = torch.rand(4, generator=g).tolist()
+        if u_wrong < accuracy:
+            out.append(label)
+            continue
+        kind = min(int(u_kind * 3), 2)
+        if kind == 1 or num_real < 2:  # deleted (also when no other class exists)
+            continue
+        out.append(_other_class(label, u_a, num_real))
+        if kind == 2:
+            out.append(_other_class(label, u_b, num_real))
+    return out
+
+
+def _other_class(label: int, u: float, num_real: int) -> int:
+    """A real class (1 .. num_real) other than ``label``, uniform over them for ``u`` uniform in [0, 1)."""
+    c = 1 + min(int(u * (num_real - 1)), num_real - 2)
+    return c + 1 if c >= label else c
+
+
+def inject_errors(
+    sub_labels: Tensor, sub_mask: Tensor, accuracy: float, num_sub_actions: int, sample_seeds: Tensor
+) -> tuple[Tensor, Tensor]:
+    """Corrupt a batch ``(N, L)`` of sub-action sequences; the result is padded to its own longest."""
+    if not 0.0 <= accuracy <= 1.0:
+        raise ValueError(f"segmentation accuracy must be in [0, 1], got {accuracy}")
+    if accuracy >= 1.0:
+        return sub_labels, sub_mask
+    seqs = [
+        corrupt_sequence(row[mask].tolist(), accuracy, num_sub_actions, int(seed))
+        for row, mask, seed in zip(sub_labels.cpu(), sub_mask.cpu(), sample_seeds.cpu())
+    ]
+    width = max(1, max(len(s) for s in seqs))
+    labels = torch.full((len(seqs), width), NONE_INDEX, dtype=torch.long)
+    mask = torch.zeros(len(seqs), width, dtype=torch.bool)
+    for i, s in enumerate(seqs):
+        labels[i, : len(s)] = torch.tensor(s, dtype=torch.long)
+        mask[i, : len(s)] = True
+    return labels.to(sub_labels.device), mask.to(sub_labels.device)
+
+
+class GroundTruthSource(nn.Module):
+    """The batch's ground-truth sub-actions, at simulated segmentation ``accuracy`` (Table III)."""
+
+    def __init__(self, num_sub_actions: int, accuracy: float = 1.0, seed: int = 0) -> None:
+        super().__init__()
+        if not 0.0 <= accuracy <= 1.0:
+            raise ValueError(f"segmentation_accuracy must be in [0, 1], got {accuracy}")
+        self.num_sub_actions = num_sub_actions
+        self.accuracy = accuracy
+        self.seed = seed
+
+    def forward(self, batch: dict[str, Tensor]) -> dict[str, Tensor]:
+        seeds = self.seed * SEED_STRIDE + batch["sid"]
+        labels, mask = inject_errors(
+            batch["sub_labels"], batch["sub_mask"], self.accuracy, self.num_sub_actions, seeds
+        )
+        return {"sub_labels": labels, "sub_mask": mask, "frame_labels": batch["frame_labels"]}
+
+
+def resolve_segmenter_checkpoint(path: str | None) -> Path:
+    """A checkpoint file as given, or in a run folder (``runs/segmenter/fact``) the newest
+    ``*/checkpoints/best-*.ckpt`` (``last.ckpt`` when there is no best one)."""
+    if path:
+        p = Path(path)
+        if p.is_file():
+            return p
+        if p.is_dir():
+            for pattern in ("**/best*.ckpt", "**/last.ckpt", "**/*.ckpt"):
+                found = sorted(p.glob(pattern), key=lambda f: f.stat().st_mtime)
+                if found:
+                    return found[-1]
+    raise FileNotFoundError(
+        f"segmenter checkpoint {path!r} not found (no file, no .ckpt under it): {SEGMENTER_HELP}"
+    )
+
+
+def segmenter_run_frames(checkpoint: Path) -> int | None:
+    """``data.init_args.num_frames`` of the run that wrote ``checkpoint`` (its LightningCLI
+    ``config.yaml``, one or two folders up), or None when there is no such file."""
+    import yaml
+
+    for folder in (checkpoint.parent, checkpoint.parent.parent):
+        config = folder / "config.yaml"
+        if config.is_file():
+            data = (yaml.safe_load(config.read_text()) or {}).get("data") or {}
+            frames = (data.get("init_args") or {}).get("num_frames")
+            return int(frames) if frames else None
+    return None
+
+
+class SegmenterSource(nn.Module):
+    """The frozen segmenter's predicted sub-actions on the observed prefix of every sample.
+
+    When the segmenter was trained on another frame count than the SASI data (``num_frames``, by default
+    read from the segmenter run's ``config.yaml``), the input is resampled to it (nearest frame, as the
+    data's own interpolation) and the frame labels are mapped back; the sub-action order is unchanged.
+    """
+
+    def __init__(self, checkpoint: str | None, num_sub_actions: int, num_frames: int | None = None) -> None:
+        super().__init__()
+        path = resolve_segmenter_checkpoint(checkpoint)
+        from sasi_zoo.tasks.segmentation import load_segmenter
+
+        self.segmenter = load_segmenter(path)
+        self.checkpoint = str(path)
+        classes = getattr(self.segmenter, "num_sub_actions", None)
+        if classes is not None and int(classes) != num_sub_actions:
+            raise ValueError(
+                f"segmenter {path} predicts {classes} sub-action classes but the data has "
+                f"{num_sub_actions}: it was trained on other data or label settings; {SEGMENTER_HELP}"
+            )
+        self.num_frames = num_frames or segmenter_run_frames(path)
+        self.segmenter.requires_grad_(False)
+        self.segmenter.eval()
+
+    @torch.no_grad()
+    def forward(self, batch: dict[str, Tensor]) -> dict[str, Tensor]:
+        x, valid_len = batch["x"], batch["valid_len"]
+        t, ts = x.shape[2], self.num_frames
+        if not ts or ts == t:
+            out = self.segmenter.predict_sub_actions(x, valid_len)
+            frame_labels = out["frame_labels"]
+        else:
+            idx = torch.arange(ts, device=x.device) * t // ts
+            seg_len = ((valid_len * ts + t - 1) // t).clamp(1, ts)
+            out = self.segmenter.predict_sub_actions(x[:, :, idx], seg_len)
+            back = torch.arange(t, device=x.device) * ts // t
+            frame_labels = out["frame_labels"][:, back]
+            observed = torch.arange(t, device=x.device) < valid_len[:, None]
+            frame_labels = frame_labels.masked_fill(~observed, IGNORE_INDEX)
+        return {
+            "sub_labels": out["sub_labels"],
+            "sub_mask": out["sub_mask"].bool(),
+            "frame_labels": frame_labels,
+        }

@@ -1,0 +1,193 @@
+"""SASI network: forward/backward, the semantic loss against an independent computation, the label
+cache against on-the-fly encoding, every ablation switch, and the task on a ground-truth batch."""
+
+from __future__ import annotations
+
+import pytest
+import torch
+from torch import nn
+
+from sasi_zoo.models import create_model, tiny_config
+from sasi_zoo.models.backbones.base import SkeletonBackbone
+from sasi_zoo.models.fusion.simple import FUSIONS
+from sasi_zoo.models.sasi import SASI, TINY_LABEL_MAPS
+
+
+def tiny(**kw) -> SASI:
+    torch.manual_seed(0)
+    return create_model("sasi_ctrgcn", **{**tiny_config("sasi_ctrgcn"), **kw})
+
+
+def inputs(model: SASI):
+    x, sub_labels, sub_mask = model.example_inputs(batch_size=3, num_frames=16)
+    sub_mask[2] = False  # a sample with no sub-action at all
+    sub_labels[2] = 0
+    return x, sub_labels, sub_mask
+
+
+def test_forward_backward_and_loss_terms():
+    model = tiny()
+    x, sub_labels, sub_mask = inputs(model)
+    y = torch.tensor([0, 3, 1])
+    logits, losses = model.forward_train(x, y, sub_labels, sub_mask)
+    assert logits.shape == (3, 4) and set(losses) == {"recog", "semantic"}
+    sum(losses.values()).backward()
+    assert model.labels.encoder.tower.token_embedding.weight.grad is not None
+    assert model.fusion.w_q.weight.grad is not None and model.mlp2[0].weight.grad is not None
+    assert any(p.grad is not None and p.grad.abs().sum() > 0 for p in model.backbone.blocks.parameters())
+
+
+def test_semantic_loss_matches_an_independent_computation():
+    model = tiny(lambda_semantic=0.5, lambda_recog=2.0).eval()  # eval: no dropout in MLP_2
+    x, sub_labels, sub_mask = inputs(model)
+    y = torch.tensor([0, 3, 1])
+    _, losses = model.forward_train(x, y, sub_labels, sub_mask)
+    enc = model.labels.encoder
+    texts = TINY_LABEL_MAPS["sub_actions"] + TINY_LABEL_MAPS["actions"]
+    w1, b1 = model.mlp2[0].weight, model.mlp2[0].bias
+    w2, b2 = model.mlp2[2].weight, model.mlp2[2].bias
+    total = 0.0
+    for i in range(3):
+        idx = [int(s) for s, m in zip(sub_labels[i], sub_mask[i]) if m] or [0]  # empty -> "none"
+        subs = [enc([texts[j]])[0] for j in idx]
+        merged = sum(subs) / len(subs)
+        z = (merged @ w1.T + b1) @ w2.T + b2
+        hol = enc([texts[len(TINY_LABEL_MAPS["sub_actions"]) + int(y[i])]])[0]
+        total += 1 - float(z @ hol) / (float(z.norm()) * float(hol.norm()))
+    assert float(losses["semantic"]) == pytest.approx(0.5 * total / 3, abs=1e-5)
+    logits = model(x, sub_labels, sub_mask)
+    assert float(losses["recog"]) == pytest.approx(
+        2.0 * float(nn.functional.cross_entropy(logits, y)), abs=1e-5
+    )
+
+
+def test_cached_table_gives_the_same_logits_as_encoding_every_slot_on_the_fly():
+    model = tiny().eval()
+    x, sub_labels, sub_mask = inputs(model)
+    cached = model(x, sub_labels, sub_mask)
+    assert model.labels._table is not None
+    enc = model.labels.encoder
+    enc.trim_context = False  # full 77-token context, one text at a time
+    texts = TINY_LABEL_MAPS["sub_actions"]
+    t_sub = torch.stack([torch.stack([enc([texts[int(j)]])[0] for j in row]) for row in sub_labels])
+    mask = sub_mask.clone()
+    mask[2, 0] = True  # the empty sample reads the single "none"
+    on_the_fly, _ = model.classify(model.skeleton_tokens(x), t_sub, mask)
+    torch.testing.assert_close(cached, on_the_fly, atol=1e-5, rtol=1e-5)
+
+
+def test_training_path_encodes_distinct_labels_with_the_same_embeddings_as_the_table():
+    model = tiny()
+    sub_labels = torch.tensor([[1, 2, 0], [2, 2, 5]])
+    model.train()
+    train_emb, _ = model.embed_labels(sub_labels, torch.tensor([1, 0]))
+    model.eval()
+    eval_emb, _ = model.embed_labels(sub_labels, torch.tensor([1, 0]))
+    torch.testing.assert_close(train_emb.detach(), eval_emb, atol=1e-6, rtol=1e-6)
+
+
+@pytest.mark.parametrize("fusion", FUSIONS)
+def test_every_fusion_ablation_builds_and_trains(fusion):
+    model = tiny(fusion=fusion)
+    x, sub_labels, sub_mask = inputs(model)
+    logits, losses = model.forward_train(x, torch.tensor([0, 1, 2]), sub_labels, sub_mask)
+    sum(losses.values()).backward()
+    _, attn = model.eval().forward_with_attention(x, sub_labels, sub_mask)
+    assert (attn is not None) == fusion.startswith("xattn")
+
+
+def test_no_semantic_loss_and_no_text_retrieval_switches():
+    no_sem = tiny(lambda_semantic=0.0)
+    x, sub_labels, sub_mask = inputs(no_sem)
+    _, losses = no_sem.forward_train(x, torch.tensor([0, 1, 2]), sub_labels, sub_mask)
+    assert set(losses) == {"recog"} and no_sem.mlp2 is None
+    onehot = tiny(text_source="onehot")
+    assert onehot.labels.onehot.num_embeddings == len(TINY_LABEL_MAPS["sub_actions"]) + 4
+    _, losses = onehot.forward_train(x, torch.tensor([0, 1, 2]), sub_labels, sub_mask)
+    sum(losses.values()).backward()
+    assert onehot.labels.onehot.weight.grad is not None
+
+
+def test_frozen_text_encoder_and_sbert_choice():
+    frozen = tiny(freeze_text=True)
+    x, sub_labels, sub_mask = inputs(frozen)
+    _, losses = frozen.forward_train(x, torch.tensor([0, 1, 2]), sub_labels, sub_mask)
+    sum(losses.values()).backward()
+    assert all(p.grad is None for p in frozen.labels.encoder.parameters())
+    sbert = tiny(text_encoder="sbert")
+    assert sbert.labels.output_dim == 384
+    assert sbert(x, sub_labels, sub_mask).shape == (3, 4)
+
+
+class TinyBackbone(SkeletonBackbone):
+    """A local backbone: any SkeletonBackbone plugs into SASI through forward_features."""
+
+    def __init__(self, num_classes: int = 4, in_channels: int = 3) -> None:
+        super().__init__()
+        self.num_classes, self.in_channels, self.feature_dim = num_classes, in_channels, 8
+        self.conv = nn.Conv2d(in_channels, 8, kernel_size=1, stride=(2, 1))
+        self.fc = nn.Linear(8, num_classes)
+
+    def forward_features(self, x):
+        n, c, t, v, m = x.shape
+        f = self.conv(x.permute(0, 4, 1, 2, 3).reshape(n * m, c, t, v))
+        return f.reshape(n, m, *f.shape[1:])
+
+
+def test_any_backbone_plugs_in(monkeypatch):
+    from sasi_zoo.models import registry
+
+    monkeypatch.setitem(registry._MODEL_BUILDERS, "tiny_local", lambda **kw: TinyBackbone(**kw))
+    model = create_model(
+        "sasi",
+        backbone="tiny_local",
+        **{k: v for k, v in tiny_config("sasi").items() if k not in ("backbone", "backbone_args")},
+    )
+    x, sub_labels, sub_mask = model.example_inputs(2, 16)
+    assert model(x, sub_labels, sub_mask).shape == (2, 4)
+
+
+def test_bad_label_maps_are_explained():
+    with pytest.raises(ValueError, match="needs label_maps"):
+        tiny(label_maps=None)
+    with pytest.raises(ValueError, match="num_classes"):
+        tiny(num_classes=5)
+
+
+def test_task_step_with_ground_truth_sub_actions():
+    from sasi_zoo.tasks.sasi import SASITask
+
+    cfg = tiny_config("sasi_ctrgcn")
+    task = SASITask(
+        model="sasi_ctrgcn",
+        model_args={k: v for k, v in cfg.items() if k not in ("num_classes", "label_maps")},
+        num_classes=4,
+        in_channels=3,
+        num_sub_actions=len(TINY_LABEL_MAPS["sub_actions"]),
+        max_sub_actions=3,
+        label_maps=TINY_LABEL_MAPS,
+        sub_action_source="ground_truth",
+        segmentation_accuracy=0.5,
+    )
+    x, sub_labels, sub_mask = task.net.example_inputs(2, 16)
+    batch = {
+        "x": x,
+        "y": torch.tensor([0, 1]),
+        "sub_labels": sub_labels,
+        "sub_mask": sub_mask,
+        "frame_labels": torch.zeros(2, 16, dtype=torch.long),
+        "valid_len": torch.tensor([16, 16]),
+        "sid": torch.tensor([5, 6]),
+        "ratio": torch.ones(2),
+    }
+    logits, losses = task.shared_step(batch)
+    assert logits.shape == (2, 4) and set(losses) == {"recog", "semantic"}
+    with pytest.raises(FileNotFoundError, match="recipes/segmenter/fact.yaml"):
+        SASITask(
+            model="sasi_ctrgcn",
+            model_args=task.hparams.model_args,
+            num_classes=4,
+            num_sub_actions=6,
+            label_maps=TINY_LABEL_MAPS,
+            segmenter_checkpoint="nowhere.ckpt",
+        )

@@ -1,0 +1,98 @@
+"""Action-level error injection for Table III (golden rates over many draws) and the sources."""
+
+from __future__ import annotations
+
+import pytest
+import torch
+
+from sasi_zoo.tasks.subaction_sources import GroundTruthSource, corrupt_sequence, inject_errors
+
+K = 1001  # "none" + 1000 classes: a random wrong class almost never equals a true one by chance
+
+
+def lcs(a: list[int], b: list[int]) -> int:
+    """Longest common subsequence: the ground-truth sub-actions that survived, in order."""
+    prev = [0] * (len(b) + 1)
+    for x in a:
+        cur = [0]
+        for j, y in enumerate(b):
+            cur.append(prev[j] + 1 if x == y else max(prev[j + 1], cur[j]))
+        prev = cur
+    return prev[-1]
+
+
+@pytest.mark.parametrize("accuracy", [0.2, 0.4, 0.6, 0.8])
+def test_expected_per_action_accuracy_and_length(accuracy):
+    gt = [11, 22, 33, 44, 55]
+    draws = [corrupt_sequence(gt, accuracy, K, seed) for seed in range(3000)]
+    kept = sum(lcs(gt, d) for d in draws) / (len(gt) * len(draws))
+    # each sub-action is kept with probability `accuracy` (binomial sd over 15000 slots < 0.005)
+    assert kept == pytest.approx(accuracy, abs=0.025)
+    mean_len = sum(len(d) for d in draws) / len(draws)
+    # wrong: 1/3 substituted (len 1), 1/3 deleted (0), 1/3 split into two (2): the mean length stays 5
+    assert mean_len == pytest.approx(5.0, abs=0.12)  # sd of the mean ~0.03
+    assert any(len(d) < 5 for d in draws) and any(len(d) > 5 for d in draws)
+    assert all(0 not in d and all(1 <= c < K for c in d) for d in draws)
+
+
+def test_error_kinds_each_a_third():
+    gt = [7]
+    draws = [corrupt_sequence(gt, 0.0, K, seed) for seed in range(3000)]
+    assert all(d != gt for d in draws)
+    shares = [sum(len(d) == n for d in draws) / 3000 for n in (0, 1, 2)]
+    assert shares == pytest.approx([1 / 3, 1 / 3, 1 / 3], abs=0.03)
+    assert all(c != 7 for d in draws for c in d)  # substitutes are always another class
+
+
+def test_wrong_classes_are_uniform_over_the_other_classes():
+    counts = torch.zeros(5, dtype=torch.long)
+    for seed in range(3000):
+        for c in corrupt_sequence([2], 0.0, 5, seed):
+            counts[c] += 1
+    assert counts[0] == 0 and counts[2] == 0
+    share = counts[[1, 3, 4]].float() / counts.sum()
+    assert share.tolist() == pytest.approx([1 / 3] * 3, abs=0.04)
+
+
+def test_perfect_accuracy_is_the_identity_and_draws_are_seeded():
+    gt = [3, 1, 4, 1, 5]
+    assert corrupt_sequence(gt, 1.0, K, 0) == gt
+    assert corrupt_sequence(gt, 0.5, K, 7) == corrupt_sequence(gt, 0.5, K, 7)
+    assert any(corrupt_sequence(gt, 0.5, K, 7) != corrupt_sequence(gt, 0.5, K, s) for s in range(8, 12))
+
+
+def test_a_shorter_prefix_gets_the_same_errors():
+    gt = [5, 6, 7, 8, 9, 10]
+    for seed in range(50):
+        full = corrupt_sequence(gt, 0.5, K, seed)
+        prefix = corrupt_sequence(gt[:3], 0.5, K, seed)
+        assert full[: len(prefix)] == prefix
+
+
+def test_batch_injection_pads_with_none_and_masks():
+    labels = torch.tensor([[4, 5, 6, 0], [7, 0, 0, 0]])
+    mask = labels > 0
+    out, out_mask = inject_errors(labels, mask, 0.0, K, torch.tensor([1, 2]))
+    assert out.shape == out_mask.shape and out.shape[0] == 2
+    assert (out[~out_mask] == 0).all()
+    for i, seed in enumerate([1, 2]):
+        expect = corrupt_sequence(labels[i][mask[i]].tolist(), 0.0, K, seed)
+        assert out[i][out_mask[i]].tolist() == expect
+    same, same_mask = inject_errors(labels, mask, 1.0, K, torch.tensor([1, 2]))
+    assert torch.equal(same, labels) and torch.equal(same_mask, mask)
+    with pytest.raises(ValueError, match="in \\[0, 1\\]"):
+        inject_errors(labels, mask, 1.5, K, torch.tensor([1, 2]))
+
+
+def test_ground_truth_source_seeds_by_sample_id():
+    src = GroundTruthSource(K, accuracy=0.4, seed=3)
+    batch = {
+        "sub_labels": torch.tensor([[4, 5, 6], [4, 5, 6]]),
+        "sub_mask": torch.ones(2, 3, dtype=torch.bool),
+        "sid": torch.tensor([10, 10]),
+        "frame_labels": torch.zeros(2, 8, dtype=torch.long),
+    }
+    out = src(batch)
+    assert torch.equal(out["sub_labels"][0], out["sub_labels"][1])  # same sequence id, same errors
+    again = src(batch)
+    assert torch.equal(out["sub_labels"], again["sub_labels"])  # the same at every epoch
