@@ -11,7 +11,7 @@ Reported per threshold (occurrence-weighted over sub-action labels):
 * ``pure``: share that land in a group whose occurrences mostly belong to their own primitive; ``pure*``
   counts mirror-image pairs (left/right variants) as one primitive;
 * ``sub groups``: groups holding sub-action texts (57 primitives; 52 without the mirror distinction);
-* ``holistic``: number of holistic groups (36 classes) and holistic classes merged with another class.
+* ``holistic``: number of holistic groups (one per class when nothing splits) and classes merged with another.
 
     python benchmarks/synthetic_label_merging.py [--thresholds 0.7 0.75 0.8 0.85 0.9]
 """

@@ -5,16 +5,19 @@ so they are exactly what the models see; train = the DataModule's ``train`` spli
 validation hold-out), evaluation = its ``test`` split (BABEL ``val.json``) at each observation ratio, with
 the sub-actions that have begun by then (``sub_labels``/``sub_mask`` of the batch).
 
-Baselines (none of them looks at the motion):
+Baselines (all but the last ignore the motion):
 
 * ``majority``: the most frequent training class;
 * ``first sub-action``: for each first sub-action, the most frequent training class that starts with it
   (the majority class for a first sub-action never seen in training);
-* ``sub-action bag``: the observed sub-actions as a multiset (order ignored) matched against the same
-  multiset of training prefixes, backing off to the first sub-action;
-* ``sub-action prefix`` (an upper reference, ground-truth sub-actions): the most frequent training class
-  among training sequences whose sub-action sequence begins with the observed one, backing off to shorter
-  prefixes; at OR 100 % this is the full-sequence lookup.
+* ``sub-action bag``: the observed sub-actions as a multiset (order ignored), looked up among the training
+  sequences observed at the same ratio, backing off to the first sub-action;
+* ``sub-action sequence`` (an upper reference from ground-truth sub-actions): the most frequent class of
+  the training sequences whose observed sub-action sequence at the same ratio is exactly the observed one,
+  backing off to the longest matching training prefix; at OR 100 % this is the full-sequence lookup;
+* ``kinematic probe`` (motion only, no sub-actions): order-free statistics of the observed joints
+  (:func:`kinematic_features`) into a logistic regression trained at the same ratio; a floor for what
+  kinematics gives without temporal structure, not a model of the zoo.
 
 Scores: top-1 (micro) and top-1 macro (mean per-class recall over the classes present in the test split).
 
@@ -39,15 +42,50 @@ import torch  # noqa: E402
 RATIOS = (0.25, 0.5, 0.75, 1.0)
 
 
-def collect(dm, split: str, ratio: float) -> tuple[np.ndarray, list[tuple[int, ...]]]:
-    """Holistic labels and observed sub-action sequences of one split at one ratio."""
+def kinematic_features(x: torch.Tensor, valid_len: torch.Tensor) -> np.ndarray:
+    """Order-free statistics of the observed frames: heading-normalised joints (mean, std) and speed.
+
+    ``x`` is ``(N, C, T, V, 1)``; joints are taken relative to each frame's spine-mid and rotated about
+    z so that the first frame's left->right shoulder vector points along +x (the synthetic heading is
+    random), then mean and standard deviation over the observed frames and the mean joint speed.
+    """
+    j = x[:, :3, :, :, 0].permute(0, 2, 3, 1).double().numpy()  # (N, T, V, 3)
+    out = []
+    for seq, n in zip(j, valid_len.tolist()):
+        seq = seq[: max(n, 2)]
+        sh = seq[0, 8] - seq[0, 4]
+        a = -np.arctan2(sh[1], sh[0])
+        rot = np.array([[np.cos(a), -np.sin(a), 0.0], [np.sin(a), np.cos(a), 0.0], [0.0, 0.0, 1.0]])
+        rel = (seq - seq[:, 1:2]) @ rot.T
+        speed = np.linalg.norm(np.diff(seq, axis=0), axis=-1).mean(0)
+        height = seq[..., 2].mean(0) - seq[..., 2].min()
+        out.append(np.concatenate([rel.mean(0).ravel(), rel.std(0).ravel(), speed, height]))
+    return np.stack(out)
+
+
+def collect(dm, split: str, ratio: float, features: bool = False):
+    """Holistic labels, observed sub-action sequences (and kinematic features) of one split at one ratio."""
     loader = torch.utils.data.DataLoader(dm.dataset(split, ratio), batch_size=256, shuffle=False)
-    ys, subs = [], []
+    ys, subs, feats = [], [], []
     for batch in loader:
         ys.append(batch["y"].numpy())
         for row, mask in zip(batch["sub_labels"].tolist(), batch["sub_mask"].tolist()):
             subs.append(tuple(s for s, m in zip(row, mask) if m))
-    return np.concatenate(ys), subs
+        if features:
+            feats.append(kinematic_features(batch["x"], batch["valid_len"]))
+    y = np.concatenate(ys)
+    return (y, subs, np.concatenate(feats)) if features else (y, subs)
+
+
+def kinematic_probe(train: tuple[np.ndarray, np.ndarray], test_x: np.ndarray) -> np.ndarray:
+    """Standardised features -> multinomial logistic regression (scikit-learn)."""
+    from sklearn.linear_model import LogisticRegression
+    from sklearn.pipeline import make_pipeline
+    from sklearn.preprocessing import StandardScaler
+
+    clf = make_pipeline(StandardScaler(), LogisticRegression(max_iter=3000, C=1.0))
+    clf.fit(train[1], train[0])
+    return clf.predict(test_x)
 
 
 def _argmax(counter: Counter) -> int:
@@ -55,22 +93,27 @@ def _argmax(counter: Counter) -> int:
 
 
 class PrefixTables:
-    """Class counts of every training prefix (ordered) and of every prefix multiset (bag)."""
+    """Class counts of training sub-action sequences (exact, as multisets) and of all their prefixes."""
 
     def __init__(self, y: np.ndarray, subs: list[tuple[int, ...]]) -> None:
-        self.prefix: dict[tuple[int, ...], Counter] = defaultdict(Counter)
+        self.exact: dict[tuple[int, ...], Counter] = defaultdict(Counter)
         self.bag: dict[tuple[int, ...], Counter] = defaultdict(Counter)
+        self.prefix: dict[tuple[int, ...], Counter] = defaultdict(Counter)
         self.majority = _argmax(Counter(y.tolist()))
         for label, seq in zip(y.tolist(), subs):
+            self.exact[seq][label] += 1
+            self.bag[tuple(sorted(seq))][label] += 1
             for k in range(1, len(seq) + 1):
                 self.prefix[seq[:k]][label] += 1
-                self.bag[tuple(sorted(seq[:k]))][label] += 1
 
     def first(self, seq: tuple[int, ...]) -> int:
         return _argmax(self.prefix[seq[:1]]) if seq and seq[:1] in self.prefix else self.majority
 
     def ordered(self, seq: tuple[int, ...]) -> int:
-        for k in range(len(seq), 0, -1):
+        """The exact observed sequence, else the longest training prefix that matches it."""
+        if seq in self.exact:
+            return _argmax(self.exact[seq])
+        for k in range(len(seq) - 1, 0, -1):
             if seq[:k] in self.prefix:
                 return _argmax(self.prefix[seq[:k]])
         return self.majority
@@ -151,7 +194,6 @@ def main() -> None:
     dm.prepare_data()
     print(f"prepared in {time.perf_counter() - t0:.1f} s")
     y_train, sub_train = collect(dm, "train", 1.0)
-    tables = PrefixTables(y_train, sub_train)
     stats = dataset_stats(root)
     counts = Counter(y_train.tolist())
     stats.update(
@@ -163,12 +205,15 @@ def main() -> None:
     )
     results: dict = {"stats": stats, "baselines": {}}
     for r in RATIOS:
-        y, subs = collect(dm, "test", r)
+        y_tr, sub_tr, x_tr = collect(dm, "train", r, features=True)  # training observed at the same ratio
+        tables = PrefixTables(y_tr, sub_tr)
+        y, subs, x_te = collect(dm, "test", r, features=True)
         preds = {
             "majority": np.full_like(y, tables.majority),
             "first sub-action": np.array([tables.first(s) for s in subs]),
             "sub-action bag": np.array([tables.unordered(s) for s in subs]),
-            "sub-action prefix": np.array([tables.ordered(s) for s in subs]),
+            "sub-action sequence": np.array([tables.ordered(s) for s in subs]),
+            "kinematic probe": kinematic_probe((y_tr, x_tr), x_te),
         }
         for name, pred in preds.items():
             results["baselines"].setdefault(name, {})[f"or{round(100 * r)}"] = scores(y, pred)

@@ -5,6 +5,7 @@
 # Differences from upstream: the cosine is stepped per epoch (upstream per iteration); T = 500 frames of
 # BABEL with the timestamp channel (upstream 100-frame clips, 10-clip testing); the DataModule's own
 # augmentation (upstream: rotation 0.2 rad + spatial flip).
+# Usage: python -m sasi_zoo fit recipes/protogcn.yaml --data.root /path/to/babel
 seed_everything: 0
 trainer:
   max_epochs: 150

@@ -87,3 +87,15 @@ def test_detgc_with_integer_offsets_equals_replicate_padded_conv():
     padded = F.pad(x, (0, 0, 1, 2), mode="replicate")  # frames -1 .. T+1 read as the edge frames
     expected = bn(F.conv2d(padded, conv.weight.squeeze(-1), conv.bias, stride=(2, 1)).unsqueeze(2)).squeeze(2)
     assert torch.allclose(layer(x), expected, atol=1e-5)
+
+
+def test_detgc_fast_path_equals_its_conv3d():
+    torch.manual_seed(3)
+    layer = DeTGC(channels=8, eta=4, stride=2).eval()
+    with torch.no_grad():
+        layer.conv_out[1].running_mean.normal_()
+        layer.conv_out[1].running_var.uniform_(0.5, 2.0)
+    x = torch.randn(2, 8, 20, 5)
+    positions = (torch.arange(0, 20, 2.0)[None] + layer.offsets[:, None]).reshape(-1)
+    sampled = deformable_temporal_sample(x, positions).reshape(2, 8, 4, 10, 5)
+    assert torch.allclose(layer(x), layer.conv_out(sampled).squeeze(2), atol=1e-5)

@@ -1,4 +1,4 @@
-"""FACT on skeletons and the segmentation task: matching, losses, masking, the SASI output API, checkpoints."""
+"""FACT on skeletons and the segmentation task: matching, losses, masking, SASI output API, checkpoints."""
 
 from __future__ import annotations
 
@@ -14,17 +14,24 @@ from sasi_zoo.data.batch import IGNORE_INDEX, NONE_INDEX
 from sasi_zoo.models import create_model, tiny_config
 from sasi_zoo.models.segmenters.fact import FACT
 from sasi_zoo.models.segmenters.fact_blocks import BlockOut, frame_segments
-from sasi_zoo.models.segmenters.fact_losses import a2f_loss, auto_null_weight, f2a_loss, smooth_loss
+from sasi_zoo.models.segmenters.fact_losses import (
+    SegTargets,
+    a2f_loss,
+    auto_null_weight,
+    f2a_loss,
+    smooth_loss,
+)
 from sasi_zoo.models.segmenters.framewise import FrameWise
 from sasi_zoo.models.segmenters.matching import hungarian, matching_cost, soft_iou
+from sasi_zoo.models.segmenters.skeleton_encoder import SkeletonFrameEncoder
 from sasi_zoo.tasks.segmentation import SegmentationTask, load_segmenter
 
 C, L = 5, 4  # tiny configs: 5 sub-actions ("none" + 4), 4 sub-action slots
 
 
 def test_hungarian_on_a_hand_made_cost():
-    # 3 tokens x 2 segments. Assignments: (t0,s1)+(t1,s0) = 3, (t0,s0)+(t1,s1) = 4, (t1,s1)+(t2,s0) = 1 (best),
-    # (t0,s1)+(t2,s0) = 2, (t1,s0)+(t2,s1) = 7, (t0,s0)+(t2,s1) = 9.
+    # 3 tokens x 2 segments. Assignments: (t0,s1)+(t1,s0) = 3, (t0,s0)+(t1,s1) = 4,
+    # (t1,s1)+(t2,s0) = 1 (best), (t0,s1)+(t2,s0) = 2, (t1,s0)+(t2,s1) = 7, (t0,s0)+(t2,s1) = 9.
     rows, cols = hungarian(torch.tensor([[4.0, 1.0], [2.0, 0.0], [1.0, 5.0]]))
     assert rows.tolist() == [1, 2] and cols.tolist() == [1, 0]
 
@@ -155,26 +162,43 @@ def _batches(n: int = 4, t: int = 16) -> list[dict[str, torch.Tensor]]:
     frame_labels = _labels(valid_len, t)
     items = []
     for i in range(n):
-        items.append({"x": x[i], "valid_len": valid_len[i], "frame_labels": frame_labels[i],
-                      "ratio": torch.tensor(1.0), "sid": torch.tensor(i)})
+        items.append(
+            {
+                "x": x[i],
+                "valid_len": valid_len[i],
+                "frame_labels": frame_labels[i],
+                "ratio": torch.tensor(1.0),
+                "sid": torch.tensor(i),
+            }
+        )
     return items
 
 
 def _task(**kw) -> SegmentationTask:
     args = {k: v for k, v in tiny_config("fact").items() if k not in ("num_sub_actions", "max_sub_actions")}
-    return SegmentationTask(model="fact", model_args=args, num_sub_actions=C, max_sub_actions=L, lr=1e-3, **kw)
+    return SegmentationTask(
+        model="fact", model_args=args, num_sub_actions=C, max_sub_actions=L, lr=1e-3, **kw
+    )
 
 
 def test_task_trains_tests_per_ratio_and_round_trips_through_load_segmenter(tmp_path):
     torch.manual_seed(0)
     loader = DataLoader(_batches(), batch_size=2)
     task = _task()
-    trainer = pl.Trainer(max_epochs=1, default_root_dir=tmp_path, logger=False, enable_checkpointing=False,
-                         enable_progress_bar=False, enable_model_summary=False)
+    trainer = pl.Trainer(
+        max_epochs=1,
+        default_root_dir=tmp_path,
+        logger=False,
+        enable_checkpointing=False,
+        enable_progress_bar=False,
+        enable_model_summary=False,
+    )
     trainer.fit(task, loader, loader)
     assert "val/f1_50" in trainer.callback_metrics
     trainer.test(task, dataloaders=[loader, loader], verbose=False)
-    assert "test/edit@or100" in trainer.callback_metrics and "test/action_acc@or100" in trainer.callback_metrics
+    assert (
+        "test/edit@or100" in trainer.callback_metrics and "test/action_acc@or100" in trainer.callback_metrics
+    )
     results = json.loads((tmp_path / "test_results.json").read_text())
     assert results["metrics"]["or100"]["num_samples"] == 8  # the same ratio twice: both loaders accumulate
 
@@ -192,4 +216,37 @@ def test_task_trains_tests_per_ratio_and_round_trips_through_load_segmenter(tmp_
 
 def test_linked_arguments_cannot_be_overridden_in_model_args():
     with pytest.raises(ValueError, match="num_sub_actions"):
-        SegmentationTask(model="fact", model_args={"num_sub_actions": 3}, num_sub_actions=C, max_sub_actions=L)
+        SegmentationTask(
+            model="fact", model_args={"num_sub_actions": 3}, num_sub_actions=C, max_sub_actions=L
+        )
+
+
+def test_skeleton_features_are_translation_invariant_and_carry_the_root_step():
+    x = torch.randn(1, 4, 5, 25, 1)
+    shifted = x.clone()
+    shifted[:, :3] += torch.tensor([3.0, -2.0, 1.0])[None, :, None, None, None]
+    torch.testing.assert_close(
+        SkeletonFrameEncoder.frame_features(shifted), SkeletonFrameEncoder.frame_features(x)
+    )
+    walk = torch.zeros(1, 3, 4, 25, 1)
+    walk[:, 0] = torch.arange(4.0)[None, :, None, None]  # every joint moves +1 in x per frame
+    feats = SkeletonFrameEncoder.frame_features(walk)
+    assert feats.shape == (1, 4, 3 * 25 + 3)
+    assert feats[0, :, -3].tolist() == [0.0, 1.0, 1.0, 1.0] and (feats[0, :, :-3] == 0).all()
+
+
+def test_none_runs_are_left_out_of_the_token_transcript():
+    labels = torch.tensor([0, 0, 3, 3, 0, 2])
+    gt = SegTargets.from_labels(labels, num_classes=5, background=0)
+    assert gt.transcript.tolist() == [3, 2]
+    assert gt.seg_onehot.t().tolist() == [[0, 0, 1, 1, 0, 0], [0, 0, 0, 0, 0, 1]]
+    assert SegTargets.from_labels(labels, num_classes=5).transcript.tolist() == [0, 3, 0, 2]
+    # a sequence with no sub-action at all: no segment to match, every token learns null, losses finite
+    net = create_model("fact", **tiny_config("fact"))
+    x, valid_len = net.example_inputs(batch_size=2, num_frames=8)
+    _, losses = net.forward_train(
+        x,
+        valid_len,
+        torch.zeros(2, 8, dtype=torch.long).masked_fill(torch.arange(8) >= valid_len[:, None], IGNORE_INDEX),
+    )
+    assert all(torch.isfinite(v) for v in losses.values())

@@ -77,7 +77,32 @@ def test_hparams_keep_label_maps_and_refuse_duplicated_model_args() -> None:
     assert task.net.num_classes == 5 and task.net.in_channels == 4
     with pytest.raises(ValueError, match="num_classes"):
         RecognitionTask("ctrgcn", {"num_classes": 3}, num_classes=5)
+    with pytest.raises(ValueError, match="train_min_ratio"):
+        _task(train_min_ratio=0.0)
 
 
 def test_ratio_tags() -> None:
     assert [ratio_tag(r) for r in (0.25, 0.5, 0.75, 1.0)] == ["or25", "or50", "or75", "or100"]
+
+
+def test_random_observation_cut_zeroes_only_the_unobserved_tail() -> None:
+    from sasi_zoo.data.batch import IGNORE_INDEX
+    from sasi_zoo.tasks.recognition import random_observation_cut
+
+    torch.manual_seed(0)
+    x = torch.rand(64, 4, 20, 25, 1) + 1.0  # no zeros anywhere
+    valid = torch.tensor([20, 10] * 32)
+    x[1::2, :, 10:] = 0.0  # samples with 10 observed frames (already cut by the DataModule)
+    batch = {"x": x, "valid_len": valid, "frame_labels": torch.zeros(64, 20, dtype=torch.long)}
+    out = random_observation_cut(batch, min_ratio=0.5)
+    assert torch.equal(batch["x"], x)  # the input batch is untouched
+    kept = (out["x"] != 0).any(dim=(1, 3, 4)).sum(dim=1)  # observed frames per sample
+    assert torch.equal(kept, out["valid_len"])
+    assert torch.all(kept >= torch.ceil(0.5 * valid)) and torch.all(kept <= valid)
+    assert len(set(kept[::2].tolist())) > 3  # the ratio really varies between samples
+    for i in range(64):
+        k = int(kept[i])
+        assert torch.equal(out["x"][i, :, :k], x[i, :, :k])
+        assert torch.all(out["frame_labels"][i, k:] == IGNORE_INDEX) and torch.all(
+            out["frame_labels"][i, :k] == 0
+        )

@@ -12,6 +12,7 @@ from sasi_zoo.data.synthetic import ACTIONS, PRIMITIVES, RELEASE_DIR, write_synt
 from sasi_zoo.data.synthetic.compose import FPS_CHOICES, Plan, Style, check_chain, render
 from sasi_zoo.data.synthetic.grammar import CLASS_WEIGHTS, RANK_ORDER, expand_action
 from sasi_zoo.data.synthetic.labels import SEQ_LABELS, SUB_LABELS, TRANSITION, process_label
+from sasi_zoo.data.synthetic.primitives import POSTURES, Ctx
 from sasi_zoo.data.synthetic.skeleton import DOF, NUM_DOFS, Body, forward_kinematics, sample_body
 from sasi_zoo.models.graph import NTU25, NTU25_JOINT_NAMES
 
@@ -38,6 +39,8 @@ def test_inventory_sizes_and_labels_cover_everything():
     assert len(used) >= 40
     assert sorted(RANK_ORDER) == sorted(a.name for a in ACTIONS)
     assert CLASS_WEIGHTS.max() / CLASS_WEIGHTS.min() > 10  # long-tailed
+    first_cats = [SEQ_LABELS[a.name][0][0] for a in ACTIONS]
+    assert len(set(first_cats)) == len(ACTIONS)  # label_level="act_cat" keeps every holistic class
 
 
 def test_every_grammar_yields_legal_chains():
@@ -61,6 +64,26 @@ def test_holistic_actions_share_first_sub_actions():
     shared = {p: names for p, names in openers.items() if len(names) >= 2}
     assert len(shared) >= 6
     assert max(len(v) for v in shared.values()) >= 6  # e.g. "walk" opens many actions
+
+
+def test_order_twins_share_primitives_but_not_order():
+    """Pooled motion statistics cannot tell twins apart; the sub-action order can."""
+    by_name = {a.name: a.grammar for a in ACTIONS}
+    for a, b in (("greet_friend", "hail_taxi"), ("warm_up", "cool_down")):
+        assert by_name[a].leaves() == by_name[b].leaves()
+        assert by_name[a].first() != by_name[b].first()
+    # put_down is pick_up played backwards: the same joint angles at phase 1 - u
+    u = np.linspace(0.0, 1.0, 31)
+    poses = []
+    for name, phase in (("pick_up", 1.0 - u), ("put_down", u)):
+        ctx = Ctx(
+            t=1.5 * phase, u=phase, dur=1.5, rng=np.random.default_rng(0), amp=1.0, start=POSTURES["stand"]
+        )
+        PRIMITIVES[name].fn(ctx)
+        poses.append(ctx.pose)
+    np.testing.assert_allclose(poses[0], poses[1], atol=1e-12)
+    assert np.ptp(poses[1], axis=0).max() > 1.0  # a real movement, not a constant pose
+    assert not np.allclose(poses[1], poses[1][::-1])  # and not symmetric in time by itself
 
 
 def test_process_label_is_light_lemmatisation():

@@ -1,6 +1,6 @@
 # base: recipes/degcn.yaml (official settings and their differences are described there)
 # Table I, separately trained OR variant: trained and tested on the first 25% of each sequence.
-seed_everything: 0
+seed_everything: 1
 trainer:
   max_epochs: 80
 model:

@@ -1,10 +1,12 @@
-# Quick CPU comparison baseline for SASI (benchmarks/sasi_vs_ctrgcn.sh): the same CPU-sized CTR-GCN, data
-# and budget as recipes/quickstart.yaml (T = 48, base 16 channels, 2+2+2 blocks, 12 epochs of SGD with a
-# cosine schedule, batch 32) and the same budget as recipes/quick/sasi_ctrgcn*.yaml, which add the text
-# branch to exactly this backbone. Trained on 100% of each sequence, tested at OR 25/50/75/100.
+# Quick CPU comparison baseline for SASI (benchmarks/sasi_vs_ctrgcn.sh): recipes/quickstart.yaml's CPU-sized
+# CTR-GCN and data (T = 48, base 16 channels, 2+2+2 blocks, SGD with a cosine schedule, batch 32) on a smaller
+# budget: 6 epochs of 25 batches (150 steps; quickstart: 12 full epochs), exactly the budget of
+# recipes/quick/sasi_ctrgcn*.yaml, which add the text branch to this backbone. Trained on 100% of each
+# sequence, tested at OR 25/50/75/100.
 seed_everything: 0
 trainer:
-  max_epochs: 12
+  max_epochs: 6
+  limit_train_batches: 25
   log_every_n_steps: 10
   default_root_dir: runs/quick/ctrgcn
 model:

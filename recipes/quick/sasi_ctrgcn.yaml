@@ -1,11 +1,13 @@
 # Quick CPU SASI + CTR-GCN with the paper's sub-action source: the frozen quick FACT segmenter trained by
 # `python -m sasi_zoo fit recipes/segmenter/fact_quick.yaml` (runs/segmenter/fact_quick; its newest best
 # checkpoint is used, the input resampled to the segmenter's own frame count).
-# Same data, backbone (recipes/quickstart.yaml's CTR-GCN) and budget as recipes/quick/ctrgcn.yaml; the text
-# branch is a small CLIP-style tower (width 64, 2 layers, 4 heads, CLIP's BPE tokenizer, random init).
+# Same data, backbone (recipes/quickstart.yaml's CTR-GCN) and budget (6 epochs of 25 batches of 32) as
+# recipes/quick/ctrgcn.yaml; the text branch is a small CLIP-style tower (width 64, 2 layers, 4 heads,
+# CLIP's BPE tokenizer, random init).
 seed_everything: 0
 trainer:
-  max_epochs: 12
+  max_epochs: 6
+  limit_train_batches: 25
   log_every_n_steps: 10
   default_root_dir: runs/quick/sasi_ctrgcn
 model:

@@ -29,6 +29,7 @@ import torch
 from lightning.pytorch.utilities import rank_zero_info
 from torch import Tensor, nn
 
+from sasi_zoo.data.batch import IGNORE_INDEX
 from sasi_zoo.metrics import recognition_metrics
 from sasi_zoo.models.backbones.base import count_parameters
 from sasi_zoo.models.registry import create_model
@@ -57,6 +58,10 @@ class RecognitionTask(pl.LightningModule):
             (warm-up then a half-cosine to 0 at ``trainer.max_epochs``); the LR is set once per epoch.
         warmup_epochs: linear warm-up epochs (``lr * (e + 1) / warmup_epochs``); 0 for none.
         label_smoothing: passed to the network's ``forward_train``.
+        train_min_ratio: below 1, every training sample is cut at an observation ratio drawn from
+            ``U(train_min_ratio, 1)`` of its observed frames (later frames zeroed, as the DataModule's
+            ``"pad"`` policy does): observation-ratio augmentation for motion-only models (off in the
+            paper's recipes; ``sub_labels`` are not cut, so tasks that read them must keep it at 1).
     """
 
     def __init__(
@@ -78,6 +83,7 @@ class RecognitionTask(pl.LightningModule):
         milestones: Sequence[int] = (35, 55),
         lr_gamma: float = 0.1,
         label_smoothing: float = 0.0,
+        train_min_ratio: float = 1.0,
     ) -> None:
         super().__init__()
         self.save_hyperparameters()
@@ -87,6 +93,8 @@ class RecognitionTask(pl.LightningModule):
                 f"model_args sets {clash}: these come from the data (data.num_classes, data.use_timestamp) "
                 "or the task's own num_classes / in_channels; remove them from model_args"
             )
+        if not 0.0 < train_min_ratio <= 1.0:
+            raise ValueError(f"train_min_ratio must be in (0, 1], got {train_min_ratio}")
         self.net = self.build_net()
         self.train_metrics = recognition_metrics(num_classes, prefix="train/")
         self.val_metrics = recognition_metrics(num_classes, prefix="val/")
@@ -119,6 +127,8 @@ class RecognitionTask(pl.LightningModule):
 
     # --- train / val -------------------------------------------------------------------------------------
     def training_step(self, batch: dict[str, Tensor], batch_idx: int) -> Tensor:
+        if self.hparams.train_min_ratio < 1.0:
+            batch = random_observation_cut(batch, self.hparams.train_min_ratio)
         logits, loss = self._step(batch, "train")
         self.train_metrics.update(logits.detach(), batch["y"])
         self.log_dict(self.train_metrics, on_step=False, on_epoch=True)
@@ -200,6 +210,23 @@ class RecognitionTask(pl.LightningModule):
         )
         scheduler = torch.optim.lr_scheduler.LambdaLR(optimizer, factor)
         return {"optimizer": optimizer, "lr_scheduler": {"scheduler": scheduler, "interval": "epoch"}}
+
+
+def random_observation_cut(batch: dict[str, Tensor], min_ratio: float) -> dict[str, Tensor]:
+    """Keep the first ``ceil(r * valid_len)`` frames of each sample, ``r ~ U(min_ratio, 1)``; zero the rest
+    (``frame_labels`` there become ``IGNORE_INDEX``). Returns a new batch; the input is not modified."""
+    x, valid = batch["x"], batch["valid_len"]
+    r = torch.empty(valid.shape, device=x.device).uniform_(min_ratio, 1.0)
+    keep = torch.ceil(r * valid).long().clamp(min=1)
+    observed = torch.arange(x.shape[2], device=x.device)[None] < keep[:, None]  # (N, T)
+    out = {
+        **batch,
+        "x": x * observed[:, None, :, None, None].to(x.dtype),
+        "valid_len": torch.minimum(keep, valid),
+    }
+    if "frame_labels" in batch:
+        out["frame_labels"] = batch["frame_labels"].masked_fill(~observed, IGNORE_INDEX)
+    return out
 
 
 def format_results(results: dict[str, dict[str, float]]) -> str:

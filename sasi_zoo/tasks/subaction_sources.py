@@ -1,11 +1,11 @@
 """Where SASI's sub-action sequence comes from: the frozen segmenter, or ground truth with errors.
 
 * ``SegmenterSource``: the paper's pipeline. A FACT checkpoint (a file, or a run folder: its newest best
-  checkpoint) trained on the same data and split
-  (``python -m sasi_zoo fit recipes/segmenter/fact.yaml``) is loaded with
-  ``sasi_zoo.tasks.segmentation.load_segmenter`` and frozen (``requires_grad=False``; ``predict_sub_actions``
-  runs it in eval mode whatever the task's mode); ``predict_sub_actions(x, valid_len)`` gives the ordered sub-action labels of the observed prefix
-  ("we use the sub-action label outputs without action boundaries").
+  checkpoint) trained on the same data and split (``python -m sasi_zoo fit recipes/segmenter/fact.yaml``)
+  is loaded with ``sasi_zoo.tasks.segmentation.load_segmenter`` and frozen (``requires_grad=False``;
+  ``predict_sub_actions`` runs it in eval mode whatever the task's mode); ``predict_sub_actions(x,
+  valid_len)`` gives the ordered sub-action labels of the observed prefix ("we use the sub-action label
+  outputs without action boundaries").
 * ``GroundTruthSource``: Table III. The batch's ground-truth sequence with action-level errors injected by
   ``inject_errors`` so that a chosen fraction of the sub-actions is correctly recognised.
 

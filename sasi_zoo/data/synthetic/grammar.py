@@ -7,9 +7,13 @@ leaves are primitive names (:data:`sasi_zoo.data.synthetic.primitives.PRIMITIVES
 Design (documented in ``docs/synthetic_benchmark.md``):
 
 * groups of holistic actions share their first sub-actions (``walk`` starts eight actions, ``pick_up``
-  three, ``stretch`` three, ``raise_right_arm`` three, ``look_around`` three, ``sit_down`` three,
-  ``crouch_down`` two, ``lie_down`` two), and a quarter of all composite sequences open with an idle
-  ``stand``, so that the first quarter of a sequence is often ambiguous;
+  three, ``stretch`` three, ``look_around`` four, ``sit_down`` three, ``raise_right_arm``, ``crouch_down``
+  and ``lie_down`` two each), and a quarter of all composite sequences open with an idle ``stand``, so that
+  the first quarter of a sequence is often ambiguous;
+* order twins: ``fetch_object``/``put_object_away`` (``pick_up`` and ``put_down`` are exact time mirrors),
+  ``greet_friend``/``hail_taxi`` and ``warm_up``/``cool_down`` have the same distribution of primitives in
+  different orders, so order-free (pooled) motion statistics cannot separate them while the sub-action
+  sequence can;
 * the full sub-action sequence nearly determines the action, but some actions differ only by
   kinematically close sub-actions (``pick_up``/``put_down``, ``drink``/``eat``/``phone_call``) or by order;
 * four actions are a single primitive (``frame_ann: null`` in the JSON, as BABEL does for one-action
@@ -161,13 +165,16 @@ class HolisticAction:
 
 TURN = Alt("turn_left", "turn_right")
 SIDE = Alt("side_step_left", "side_step_right")
+EXERCISES = Perm(
+    "arm_circles", "twist_torso", Opt("side_bend", 0.5), Opt(Alt("raise_left_arm", "hands_on_hips"), 0.4)
+)
 H = HolisticAction
 ACTIONS: tuple[HolisticAction, ...] = (
     # walk first
-    H("fetch_object", Seq("walk", Opt(TURN, 0.3), "pick_up", TURN, "walk")),
-    H("put_object_away", Seq("walk", "put_down", Opt("stand", 0.4), TURN, "walk")),
+    H("fetch_object", Seq("walk", "pick_up", TURN, "walk")),
+    H("put_object_away", Seq("walk", "put_down", TURN, "walk")),  # twin of fetch_object
     H("sit_on_chair", Seq("walk", TURN, "sit_down", Opt("sit_still", 0.6))),
-    H("greet_friend", Seq("walk", Opt("stand", 0.5), Rep("wave", 1, 2), Opt("bow", 0.5))),
+    H("greet_friend", Seq("walk", Opt("stand", 0.5), "wave")),
     H("kick_ball", Seq("walk", Opt("stand", 0.3), "kick", Opt(Alt("raise_both_arms", "clap"), 0.5))),
     H("go_jogging", Seq("walk", Rep("run", 1, 2), Opt("walk", 0.5))),
     H("open_door", Seq("walk", "pull", Opt(SIDE, 0.5), "walk")),
@@ -210,23 +217,13 @@ ACTIONS: tuple[HolisticAction, ...] = (
     H("call_for_help", Seq("look_around", "wave_both", Opt("jump", 0.5), Opt("wave_both", 0.4))),
     H("phone_call", Seq(Opt("look_around", 0.4), "phone_call", Opt("nod", 0.5), Opt("walk", 0.4))),
     # stretch first
-    H(
-        "warm_up",
-        Seq(
-            "stretch",
-            Perm(
-                "arm_circles",
-                "twist_torso",
-                Opt("side_bend", 0.5),
-                Opt(Alt("raise_left_arm", "hands_on_hips"), 0.4),
-            ),
-        ),
-    ),
+    H("warm_up", Seq("stretch", EXERCISES)),
+    H("cool_down", Seq(EXERCISES, "stretch")),  # order twin of warm_up
     H("do_squats", Seq("stretch", Rep("squat", 2, 4))),
     H("do_jumping_jacks", Seq("stretch", Rep("jumping_jack", 1, 3), Opt("march", 0.4))),
     # raise right arm first
     H("ask_question", Seq("raise_right_arm", Opt("scratch_head", 0.4), "nod")),
-    H("hail_taxi", Seq("raise_right_arm", "wave", Opt("walk", 0.6))),
+    H("hail_taxi", Seq("wave", Opt("stand", 0.5), "walk")),  # order twin of greet_friend
     H("give_directions", Seq("raise_right_arm", "point", TURN, "point")),
     # lie down first
     H("take_nap", Seq("lie_down", Rep("lie_still", 1, 2), "get_up")),
@@ -245,14 +242,16 @@ ACTIONS: tuple[HolisticAction, ...] = (
 ACTION_BY_NAME = {a.name: a for a in ACTIONS}
 STAND_PREFIX_P = 0.25  # probability that a composite sequence opens with an idle "stand"
 ZIPF_EXPONENT = 0.8
-# Frequency rank (most frequent first), fixed by design and independent of the seed: everyday locomotion
-# and idling at the head as in BABEL (whose category index is ordered "walk", "stand", "hand movements",
-# "turn", ...), exercise and rare activities in the tail.
+# Frequency rank (most frequent first), fixed by design and independent of the seed: everyday activities
+# built on locomotion and idling at the head as in BABEL (whose category index starts "walk", "stand",
+# "hand movements", "turn", ...), exercise and rare activities in the tail; the four single-primitive
+# classes make up about 14 % of the sequences.
 RANK_ORDER: tuple[str, ...] = (
-    "walk", "fetch_object", "stand", "sit_on_chair", "put_object_away", "greet_friend", "tidy_up",
-    "open_door", "drink_water", "phone_call", "search_for_something", "wave", "carry_box", "eat_meal",
-    "run", "work_at_desk", "throw_ball", "wait_for_bus", "go_jogging", "clean_table", "hail_taxi",
-    "give_directions", "relax_on_sofa", "kick_ball", "ask_question", "warm_up", "push_cart", "take_nap",
+    "fetch_object", "sit_on_chair", "walk", "put_object_away", "greet_friend", "tidy_up", "open_door",
+    "stand", "drink_water", "phone_call", "search_for_something", "carry_box", "eat_meal", "wave",
+    "work_at_desk", "throw_ball", "wait_for_bus", "run", "go_jogging", "clean_table", "hail_taxi",
+    "give_directions", "relax_on_sofa", "kick_ball", "ask_question", "warm_up", "cool_down", "push_cart",
+    "take_nap",
     "do_squats", "call_for_help", "do_jumping_jacks", "hide", "shadow_boxing", "salute_flag", "do_situps",
     "play_hopscotch",
 )  # fmt: skip

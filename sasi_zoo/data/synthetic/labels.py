@@ -203,7 +203,7 @@ SEQ_LABELS: dict[str, tuple[tuple[str, ...], tuple[str, ...]]] = {
         ("greet a friend", "greeting a friend", "greets a friend"),
     ),
     "kick_ball": (("kick", "sports"), ("kick a ball", "kicking a ball", "kicks the ball")),
-    "go_jogging": (("run", "exercise/training"), ("go jogging", "going for a jog", "goes jogging")),
+    "go_jogging": (("jog", "run", "exercise/training"), ("go jogging", "going for a jog", "goes jogging")),
     "open_door": (("open something",), ("open a door", "opening a door", "opens the door")),
     "clean_table": (("clean something",), ("clean a table", "cleaning the table", "cleans a table")),
     "throw_ball": (("throw", "sports"), ("throw a ball", "throwing a ball", "throws a ball")),
@@ -228,6 +228,7 @@ SEQ_LABELS: dict[str, tuple[tuple[str, ...], tuple[str, ...]]] = {
         ("make a phone call", "making a phone call", "makes a phone call"),
     ),
     "warm_up": (("warm up", "exercise/training"), ("warm up", "warming up", "warms up")),
+    "cool_down": (("cool down", "exercise/training"), ("cool down", "cooling down", "cools down")),
     "do_squats": (("squat", "exercise/training"), ("do squats", "doing squats", "does squats")),
     "do_jumping_jacks": (
         ("jumping jacks", "exercise/training"),
@@ -329,6 +330,7 @@ _VERBS = (
     "straighten",
     "stay",
     "bound",
+    "cool",
 )
 _IRREGULAR = {
     "lying": "lie",

@@ -672,17 +672,20 @@ _CARRY = dict(flex=0.5, abd=0.0, elbow=1.4)
 
 
 def _reach_down(c: Ctx, carry_before: bool) -> None:
-    """Bend and reach to the floor; pick up ends carrying, put down starts carrying."""
-    down = np.sin(np.pi * np.clip((c.u - 0.1) / 0.8, 0, 1)) ** 2
+    """Bend to the floor and back; the arms carry after the bottom (pick up) or before it (put down).
+
+    ``put_down`` is the exact time mirror of ``pick_up`` (same trajectory at phase ``1 - u``), so the two
+    differ only in temporal order.
+    """
+    u = 1.0 - c.u if carry_before else c.u
+    down = np.sin(np.pi * np.clip((u - 0.1) / 0.8, 0, 1)) ** 2
     hinge(c, 1.0 * down)
     for s in "lr":
         c.add(f"{s}_knee", 0.7 * down)
         c.add(f"{s}_hip_flex", 0.35 * down)
     foot_flat(c)
     c.add("neck_bend", 0.3 * down)
-    after = smoothstep((c.u - 0.5) / 0.4)
-    carry = 1 - after if carry_before else after
-    carry = np.where(c.u < 0.5, 1.0 if carry_before else 0.0, carry)
+    carry = np.where(u < 0.5, 0.0, smoothstep((u - 0.5) / 0.4))
     for s in "lr":
         arm(
             c,

@@ -92,10 +92,6 @@ class Body:
 
     offsets: np.ndarray
 
-    @property
-    def bone_lengths(self) -> np.ndarray:
-        return np.linalg.norm(self.offsets, axis=1)
-
 
 def sample_body(rng: np.random.Generator) -> Body:
     """A random adult: overall scale 0.85-1.12 of the 1.75 m template, per-group and per-bone factors.

@@ -32,13 +32,14 @@ from sasi_zoo.data.synthetic.labels import SEQ_LABELS, SUB_LABELS, TRANSITION, p
 from sasi_zoo.data.synthetic.skeleton import sample_body
 
 DEFAULT_NUM_SEQUENCES = 3000
-GENERATOR_VERSION = 1
+GENERATOR_VERSION = 2
 RELEASE_DIR = "babel_v1.0_release"
 MANIFEST = "synthetic_manifest.json"
 SPLIT_FRACTIONS = (0.6, 0.2, 0.2)
 LABELED_TRANSITION_P = 0.5  # otherwise the gap is split between the neighbouring labels
 UNSORTED_P = 0.3
 BOUNDARY_JITTER_S = 0.03
+OVERSHOOT_P = 0.2
 NUM_ANNOTATORS = 16
 _URL = "https://babel-renders.s3.eu-central-1.amazonaws.com/{:06d}.mp4"
 
@@ -142,7 +143,10 @@ def _frame_labels(plan: Plan, rng: np.random.Generator, hidden: bool) -> list[di
     labels = []
     for k, (name, start, end) in enumerate(out):
         s = 0.0 if k == 0 else max(0.0, start + rng.normal(0, BOUNDARY_JITTER_S))
-        e = end + (abs(rng.normal(0, 0.004)) if k == len(out) - 1 else rng.normal(0, BOUNDARY_JITTER_S))
+        if k < len(out) - 1:
+            e = end + rng.normal(0, BOUNDARY_JITTER_S)
+        else:  # the last label ends at dur, sometimes a few ms past it (BABEL: 3.834 vs dur 3.83)
+            e = end + (abs(rng.normal(0, 0.004)) if rng.random() < OVERSHOOT_P else 0.0)
         e = max(e, s + 0.05)
         lab = _label(name, rng, hidden)
         lab.update(start_t=_time(s), end_t=_time(e))

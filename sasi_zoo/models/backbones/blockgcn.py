@@ -19,11 +19,12 @@ one person (1,381,800 with 120), exactly the official count.
   then BN (gamma 1e-6), residual, ReLU. The hop distances come from the official graph's edges
   (``graph.ntu25_hyperformer_layout``: hand tips and thumbs on the hand), as the official code does.
 * **Temporal**: CTR-GCN's multi-scale TCN (imported from ``ctrgcn``; same code and init upstream).
-* **Topology encoding** (``Topo``): persons averaged, distances between the time-averaged joint
-  positions (``V x V``), min-max normalised with the extremes of the whole batch, then the 0-dim
-  Vietoris-Rips persistence of the *rows* of that matrix taken as 25 points in R^25 (as the official
-  code calls ``VietorisRipsComplex`` without ``treat_as_distances``), then a 64-element structure
-  element layer ``f_k = sum_i exp(-sum_d s_kd^2 (c_kd - p_id)^2)`` over the (birth, death) pairs.
+* **Topology encoding** (``Topo``): persons averaged (zero-padded ones too, as upstream), distances
+  between the time-averaged joint positions (``V x V``), min-max normalised with the extremes of the
+  whole batch (so the encoding depends on the batch, as upstream), then the 0-dim Vietoris-Rips
+  persistence of the *rows* of that matrix taken as 25 points in R^25 (as the official code calls
+  ``VietorisRipsComplex`` without ``treat_as_distances``), then a 64-element structure element layer
+  ``f_k = sum_i exp(-sum_d s_kd^2 (c_kd - p_id)^2)`` over the (birth, death) pairs.
 
 Input transform: the official joint feeder (not the model) makes every joint relative to the spine
 shoulder (joint 21) in each frame, joint 21 keeping its absolute trajectory; the topology branch gets

@@ -38,6 +38,10 @@ Deviations:
 * ``base_channels`` / ``stage_blocks`` are options (defaults official) for test-sized versions;
   ``base_channels`` must be a multiple of 32 (the grouped CTR-GC needs ``3 * in / 8`` divisible by 4).
 * No apex / half-precision flags (use the trainer's precision setting).
+* Implementation only: DeTGC's ``(eta, 1, 1)`` Conv3d is evaluated as the equivalent 1x1 Conv2d over
+  (channel, tap) pairs with the Conv3d's own weights (same parameters and initialisation, ~5x faster on
+  CPU). No block is shared with ``ctrgcn.py``: DeGCN's CTR-GC is grouped and its TCN differs (LeakyReLU,
+  DeTGC branches).
 """
 
 from __future__ import annotations
@@ -107,8 +111,12 @@ class DeTGC(nn.Module):
         n, c, t, v = x.shape
         centres = torch.arange(0, t, self.stride, dtype=x.dtype, device=x.device)
         positions = (centres[None, :] + self.offsets.to(x.dtype)[:, None]).reshape(-1)  # (eta * T_out,)
-        sampled = deformable_temporal_sample(x, positions).reshape(n, c, self.eta, centres.numel(), v)
-        return self.conv_out(sampled).squeeze(2)
+        sampled = deformable_temporal_sample(x, positions).reshape(n, c * self.eta, centres.numel(), v)
+        # the (eta, 1, 1) Conv3d as the equivalent 1x1 Conv2d over (channel, tap) pairs: same weights and
+        # initialisation as upstream, ~5x faster on CPU than PyTorch's Conv3d
+        conv, bn = self.conv_out
+        y = F.conv2d(sampled, conv.weight.reshape(conv.out_channels, -1, 1, 1), conv.bias)
+        return bn(y.unsqueeze(2)).squeeze(2)
 
 
 class GraphConv(nn.Module):

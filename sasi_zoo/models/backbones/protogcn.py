@@ -28,6 +28,8 @@ Deviations, none of which changes the logits or the training loss:
 * The class memory is a registered buffer (it follows ``.to(device)`` and is saved in checkpoints, so a
   resumed run keeps it); upstream it is a plain tensor attribute, on no device and in no checkpoint. It is
   updated only in training mode; in eval mode ``forward_train`` computes the loss without updating it.
+  Under DDP, Lightning's buffer broadcast gives every rank rank 0's memory each step (upstream: one
+  independent memory per rank).
 * The PRN loops over the batch upstream; one batched linear layer computes the same thing.
 * The prediction-confidence threshold of the memory update is 0 upstream (softmax > 0 always holds), so
   only "argmax == label" is kept.

@@ -17,9 +17,13 @@ Deviations, all documented:
 
 * Input features come from :class:`SkeletonFrameEncoder` (MLP over each frame's joints, 256-d),
   trained jointly, instead of fixed I3D features.
-* ``num_tokens`` defaults to ``max_sub_actions`` (SASI) instead of 60. Ground-truth segments here
-  include the runs of ``"none"`` (a class like any other, as GTEA's background is in training); when a
-  sequence has more segments than tokens the extra segments stay unmatched.
+* ``num_tokens`` defaults to ``max_sub_actions`` (SASI) instead of 60: one token per sub-action slot.
+  Accordingly the runs of ``"none"`` (``token_background=0``: frames no label covers, BABEL's gaps and
+  transitions) are not in the transcript that tokens are matched to; they stay a class of the frame
+  branch. (FACT on GTEA keeps its background in the transcript; ``token_background=None`` does that. With
+  "none" in the transcript the short gaps between all sub-actions make it the most frequent token class,
+  and the quick models' tokens collapsed to it.) When a sequence has more segments than tokens, the extra
+  segments stay unmatched.
 * The automatic null weight uses the mean segment count of the current batch unless ``avg_segments``
   (the dataset mean, hard-coded per dataset in the official code) is given.
 * A batch of ``N`` sequences is a Python loop over cropped sequences (the official batch is a loop of
@@ -58,6 +62,7 @@ class FACT(FrameSegmenter):
         num_persons: int = 1,
         blocks: str = "iuU",
         num_tokens: int | None = None,
+        token_background: int | None = 0,
         feat_dim: int = 256,
         enc_hidden: int = 256,
         hid_dim: int = 512,
@@ -105,6 +110,7 @@ class FACT(FrameSegmenter):
             )
         self.blocks_kind = blocks
         self.num_tokens = num_tokens or max_sub_actions
+        self.token_background = token_background
         self.frame_weight, self.match_pc, self.match_a2fc = frame_weight, match_pc, match_a2fc
         self.null_weight, self.avg_segments, self.smooth_weight = null_weight, avg_segments, smooth_weight
         first = BlockConfig(c, hid_dim, f_dim, f_layers, a_dim, a_ffdim, a_layers, a_nhead, dropout)
@@ -141,7 +147,10 @@ class FACT(FrameSegmenter):
         """``(probs (N, T, C), {term: weighted loss})``; the terms sum to FACT's training loss."""
         c = self.num_sub_actions
         feats = self._sequences(x, valid_len)
-        gts = [SegTargets.from_labels(labels, c) for labels in self._labels(frame_labels, valid_len)]
+        gts = [
+            SegTargets.from_labels(labels, c, self.token_background)
+            for labels in self._labels(frame_labels, valid_len)
+        ]
         avg = self.avg_segments or sum(g.transcript.numel() for g in gts) / len(gts)
         null_w = self.null_weight if self.null_weight >= 0 else auto_null_weight(self.num_tokens, avg, c)
         totals: dict[str, Tensor] = {}

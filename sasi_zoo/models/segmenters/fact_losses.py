@@ -19,8 +19,8 @@ from sasi_zoo.models.segmenters.fact_blocks import BlockOut, frame_segments
 
 @dataclass
 class SegTargets:
-    """Ground truth of one sequence: frame labels ``(T,)``, transcript ``(S,)``, one-hots ``(T, S)``
-    (segments) and ``(T, C)`` (classes)."""
+    """Ground truth of one sequence: frame labels ``(T,)``, transcript ``(S,)`` (labels of the segments the
+    tokens must represent), their frame one-hots ``(T, S)``, and class one-hots ``(T, C)``."""
 
     labels: Tensor
     transcript: Tensor
@@ -28,14 +28,22 @@ class SegTargets:
     class_onehot: Tensor
 
     @classmethod
-    def from_labels(cls, labels: Tensor, num_classes: int) -> SegTargets:
+    def from_labels(cls, labels: Tensor, num_classes: int, background: int | None = None) -> SegTargets:
+        """Segments are runs of ``labels``; runs of ``background`` are left out of the transcript (their
+        frames still count for the frame and segment losses)."""
         seg_id, num_segs = frame_segments(labels)
         starts = torch.ones_like(labels, dtype=torch.bool)
         starts[1:] = labels[1:] != labels[:-1]
+        seg_labels = labels[starts]
+        keep = (
+            seg_labels != background
+            if background is not None
+            else torch.ones_like(seg_labels, dtype=torch.bool)
+        )
         return cls(
             labels,
-            labels[starts],
-            F.one_hot(seg_id, num_segs).float(),
+            seg_labels[keep],
+            F.one_hot(seg_id, num_segs).float()[:, keep],
             F.one_hot(labels, num_classes).float(),
         )
 

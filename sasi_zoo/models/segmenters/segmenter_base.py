@@ -86,14 +86,9 @@ class FrameSegmenter(nn.Module):
                 f"valid_len must be ({n},) with values in [1, {t}] (observed frames per sample), "
                 f"got {valid_len.tolist()}"
             )
-        feats = self.encoder(x)
-        seqs = []
-        for i, length in enumerate(valid_len.tolist()):
-            f = feats[i, :length]
-            if self.training:
-                f = self.channel_mask(f.t().unsqueeze(0))[0].t()
-                f = temporal_mask(f, *self.tm)
-            seqs.append(f)
+        seqs = self.encoder(x, valid_len)
+        if self.training:
+            seqs = [temporal_mask(self.channel_mask(f.t().unsqueeze(0))[0].t(), *self.tm) for f in seqs]
         return seqs
 
     @staticmethod

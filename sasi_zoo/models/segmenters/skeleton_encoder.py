@@ -22,10 +22,16 @@ from torch import Tensor, nn
 
 
 class SkeletonFrameEncoder(nn.Module):
-    """``(N, C, T, V, M)`` and ``valid_len`` -> one ``(valid_len[i], out_dim)`` feature sequence per sample."""
+    """``(N, C, T, V, M)`` and ``valid_len`` -> a list of ``(valid_len[i], out_dim)`` frame features."""
 
     def __init__(
-        self, in_channels: int, num_joints: int, num_persons: int, hidden_dim: int, out_dim: int, dropout: float
+        self,
+        in_channels: int,
+        num_joints: int,
+        num_persons: int,
+        hidden_dim: int,
+        out_dim: int,
+        dropout: float,
     ) -> None:
         super().__init__()
         if in_channels < 3:
@@ -42,22 +48,15 @@ class SkeletonFrameEncoder(nn.Module):
 
     @staticmethod
     def frame_features(x: Tensor) -> Tensor:
-        """``(N, C, T, V, M) -> (N, T, (C * V + 3) * M)``: root-relative joints, root step, extra channels."""
+        """``(N, C, T, V, M) -> (N, T, (C * V + 3) * M)``: root-relative joints and the extra channels of
+        every joint, then the root's step since the previous frame, per person."""
+        n, _, t = x.shape[:3]
         xyz, extra = x[:, :3], x[:, 3:]
         root = xyz[:, :, :, :1]
         step = torch.zeros_like(root)
         step[:, :, 1:] = root[:, :, 1:] - root[:, :, :-1]
-        feats = torch.cat([(xyz - root).flatten(3), step.flatten(3), extra.flatten(3)], dim=3)  # (N, 3, T, ...)
-        n, _, t = x.shape[:3]
-        return torch.cat([(xyz - root), extra], dim=1).permute(0, 2, 1, 3, 4).reshape(n, t, -1).new_empty(0) if False else (
-            torch.cat(
-                [
-                    torch.cat([xyz - root, extra], dim=1).permute(0, 2, 4, 1, 3).reshape(n, t, -1),
-                    step.permute(0, 2, 4, 1, 3).reshape(n, t, -1),
-                ],
-                dim=2,
-            )
-        )
+        joints = torch.cat([xyz - root, extra], dim=1).permute(0, 2, 4, 1, 3).reshape(n, t, -1)
+        return torch.cat([joints, step.permute(0, 2, 4, 1, 3).reshape(n, t, -1)], dim=2)
 
     def forward(self, x: Tensor, valid_len: Tensor) -> list[Tensor]:
         lengths = valid_len.tolist()

@@ -1,0 +1,37 @@
+# base: recipes/gap_ctrgcn.yaml (official settings, text tower and their differences are described there)
+# Table I, separately trained OR variant: trained and tested on the first 25% of each sequence.
+seed_everything: 1
+trainer:
+  max_epochs: 110
+model:
+  class_path: sasi_zoo.tasks.gap.GAPTask
+  init_args:
+    model: gap_ctrgcn
+    model_args:
+      drop_out: 0.0
+      text_encoder: clip
+      text_config: ViT-B-32
+      text_pretrained: null
+      text_quick_gelu: false
+      freeze_text: false
+      alpha: 0.8
+    text_lr_ratio: 1.0
+    optimizer: sgd
+    lr: 0.1
+    momentum: 0.9
+    nesterov: true
+    weight_decay: 0.0005
+    lr_schedule: multistep
+    warmup_epochs: 5
+    milestones: [90, 100]
+    lr_gamma: 0.1
+    label_smoothing: 0.0
+data:
+  class_path: sasi_zoo.data.BabelDataModule
+  init_args:
+    root: data/babel
+    num_frames: 500
+    use_timestamp: true
+    batch_size: 64
+    train_ratio: 0.25
+    test_ratios: [0.25]
