@@ -4,9 +4,7 @@
 # weight decay 4e-4), batch 64, 80 epochs, 5 warm-up epochs.
 # Schedule: upstream is a hybrid, a cosine lr = 0.1 * (1 + cos(pi (e - 5) / 60)) / 2 for epochs 5-52 (while it
 # stays above 0.01), then the steps 0.1 * 0.1^#{35, 60, 75 <= e}: 0.01 until 59, 1e-3 until 74, 1e-4 after.
-# The task has no such schedule yet, so this recipe uses warm-up + the official steps [35, 60, 75]; epochs
-# 53-79 match exactly, epochs 5-52 run at the cosine's start value 0.1 (0.01 from epoch 35). With the
-# proposed `cosine_step` schedule, set lr_schedule: cosine_step, cosine_epochs: 60, cosine_floor: 0.1.
+# The task's `cosine_step` schedule reproduces it exactly (cosine_epochs 60, cosine_floor 0.1).
 # Upstream crops/resizes to T = 64; following the SASI paper we use T = 500 frames of BABEL with the
 # timestamp channel (C = 4). The official seed is 1.
 # Usage: python -m sasi_zoo fit recipes/degcn.yaml --data.root /path/to/babel
@@ -23,7 +21,9 @@ model:
     momentum: 0.9
     nesterov: true
     weight_decay: 0.0004
-    lr_schedule: multistep
+    lr_schedule: cosine_step
+    cosine_epochs: 60
+    cosine_floor: 0.1
     warmup_epochs: 5
     milestones: [35, 60, 75]
     lr_gamma: 0.1

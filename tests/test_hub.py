@@ -35,7 +35,7 @@ def test_round_trip_gives_identical_logits(tmp_path, tiny_net):
 def test_mismatched_weights_are_an_error(tmp_path, tiny_net):
     sasi_zoo.save_pretrained(tiny_net, tmp_path)
     state = load_file(str(tmp_path / "model.safetensors"))
-    state.pop(next(iter(state)))
+    state.pop("blocks.0.gcn.convs.0.conv1.weight")
     save_file(state, str(tmp_path / "model.safetensors"))
     with pytest.raises(RuntimeError, match="missing"):
         sasi_zoo.from_pretrained(tmp_path)

@@ -106,3 +106,16 @@ def test_random_observation_cut_zeroes_only_the_unobserved_tail() -> None:
         assert torch.all(out["frame_labels"][i, k:] == IGNORE_INDEX) and torch.all(
             out["frame_labels"][i, :k] == 0
         )
+
+
+def test_cosine_step_schedule_matches_degcn_by_hand():
+    # DeGCN: lr = 0.1 * (1 + cos(pi * (e - 5) / 60)) / 2 while that stays above 0.01, then 0.1 * 0.1^#{35, 60,
+    # 75 <= e}. By hand: e = 52 -> (1 + cos(47 pi / 60)) / 2 = 0.11143; e = 53 -> 0.0994 < 0.1, so the
+    # step rule gives 0.1 (one milestone passed); e = 60 -> 0.01; e = 75 -> 0.001; warm-up e = 0 -> 1/5.
+    f = lr_factor("cosine_step", 5, [35, 60, 75], 0.1, 80, cosine_epochs=60, cosine_floor=0.1)
+    assert f(0) == pytest.approx(0.2)
+    assert f(5) == pytest.approx(1.0)
+    assert f(52) == pytest.approx(0.11143, abs=1e-5)
+    assert f(53) == pytest.approx(0.1)
+    assert f(60) == pytest.approx(0.01)
+    assert f(75) == pytest.approx(0.001)

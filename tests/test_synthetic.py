@@ -69,9 +69,10 @@ def test_holistic_actions_share_first_sub_actions():
 def test_order_twins_share_primitives_but_not_order():
     """Pooled motion statistics cannot tell twins apart; the sub-action order can."""
     by_name = {a.name: a.grammar for a in ACTIONS}
-    for a, b in (("greet_friend", "hail_taxi"), ("warm_up", "cool_down")):
-        assert by_name[a].leaves() == by_name[b].leaves()
-        assert by_name[a].first() != by_name[b].first()
+    assert by_name["greet_friend"].leaves() == by_name["hail_taxi"].leaves()
+    assert by_name["greet_friend"].first() != by_name["hail_taxi"].first()
+    swap = {"pick_up": "put_down", "put_down": "pick_up"}
+    assert {swap.get(p, p) for p in by_name["fetch_object"].leaves()} == by_name["put_object_away"].leaves()
     # put_down is pick_up played backwards: the same joint angles at phase 1 - u
     u = np.linspace(0.0, 1.0, 31)
     poses = []

@@ -13,7 +13,9 @@ model:
     momentum: 0.9
     nesterov: true
     weight_decay: 0.0004
-    lr_schedule: multistep
+    lr_schedule: cosine_step
+    cosine_epochs: 60
+    cosine_floor: 0.1
     warmup_epochs: 5
     milestones: [35, 60, 75]
     lr_gamma: 0.1

@@ -38,7 +38,7 @@ def main(argv: list[str] | None = None) -> int:
     if args.command == "synth":
         from sasi_zoo.data.synthetic import write_synthetic_babel
 
-        out = write_synthetic_babel(args.out, num_sequences=args.num_sequences, seed=args.seed)
+        out = write_synthetic_babel(args.out, num_sequences=args.num_sequences, seed=args.seed, progress=True)
         print(f"wrote the synthetic benchmark to {out}")
         return 0
     from sasi_zoo.data.check import check_dataset

@@ -216,3 +216,7 @@ class BabelDataModule(L.LightningDataModule):
 
     def test_dataloader(self) -> list[DataLoader]:
         return [self._loader(self.dataset("test", r), self.eval_batch_size, False) for r in self._test_ratios]
+
+    def predict_dataloader(self) -> list[DataLoader]:
+        """The test split at every ratio of ``test_ratios``, as ``test_dataloader`` (for ``predict``)."""
+        return self.test_dataloader()

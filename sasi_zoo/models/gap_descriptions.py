@@ -117,8 +117,8 @@ SYNTHETIC: dict[str, PartDescription] = {
     "put_object_away": _d(
         "put an object away", "head looks down at the place for the object",
         "hand holds the object, arm lowers it and lets go", "hip bends forward and turns away",
-        "legs walk, pause, turn and walk on", "put away", "putting an object away", "puts an object away",
-        "put an item away", "store an object", "place something away",
+        "legs walk, knees bend, then turn and walk on", "put away", "putting an object away",
+        "puts an object away", "put an item away", "store an object", "place something away",
     ),
     "sit_on_chair": _d(
         "sit on a chair", "head stays level and looks ahead", "arms swing, then rest on the thighs",
@@ -126,8 +126,8 @@ SYNTHETIC: dict[str, PartDescription] = {
         "sitting down on a chair", "sits on a chair", "take a seat on a chair", "sit down on a chair",
     ),
     "greet_friend": _d(
-        "greet a friend", "head looks at the friend and may bow",
-        "hand raises and waves, arm swings side to side", "hip stays upright, may bend for a bow",
+        "greet a friend", "head looks at the friend",
+        "hand raises and waves, arm swings side to side", "hip stays upright",
         "legs walk up to the friend and stop", "greet", "greeting a friend", "greets a friend",
         "say hello to a friend", "welcome someone",
     ),
@@ -237,9 +237,9 @@ SYNTHETIC: dict[str, PartDescription] = {
         "put a hand up",
     ),
     "hail_taxi": _d(
-        "hail a taxi", "head looks down the road", "right arm raises and the hand waves", "hip stays upright",
-        "legs stand, then may walk forward", "hail", "hailing a taxi", "hails a taxi", "flag down a taxi",
-        "call a cab",
+        "hail a taxi", "head looks down the road", "the hand waves, arm swings side to side",
+        "hip stays upright", "legs stand, then walk forward", "hail", "hailing a taxi", "hails a taxi",
+        "flag down a taxi", "call a cab",
     ),
     "give_directions": _d(
         "give directions", "head turns to look where the hand points",

@@ -4,7 +4,8 @@ The CTR-GCN-family repos set the learning rate once per epoch (``shared/research
 during warm-up (epoch ``e < warmup``) ``lr = base * (e + 1) / warmup``; after it ``lr = base * gamma ** k``
 with ``k`` the number of milestones ``<= e`` (SGD, momentum 0.9, Nesterov, weight decay on every
 parameter). ``cosine`` replaces the steps by a half-cosine from ``base`` to 0 over the epochs left after
-the warm-up (needs ``max_epochs``).
+the warm-up (needs ``max_epochs``). ``cosine_step`` is DeGCN's hybrid: after the warm-up a half-cosine over
+``cosine_epochs`` epochs while it stays above ``cosine_floor``, then the multi-step rule.
 """
 
 from __future__ import annotations
@@ -17,7 +18,7 @@ from typing import Any, Literal
 import torch
 
 OptimizerName = Literal["sgd", "adamw"]
-ScheduleName = Literal["multistep", "cosine"]
+ScheduleName = Literal["multistep", "cosine", "cosine_step"]
 
 
 def build_optimizer(
@@ -44,18 +45,26 @@ def lr_factor(
     milestones: Sequence[int] = (35, 55),
     gamma: float = 0.1,
     max_epochs: int | None = None,
+    cosine_epochs: int | None = None,
+    cosine_floor: float = 0.1,
 ) -> Callable[[int], float]:
     """The multiplier of the base LR at epoch ``e`` (0-based), for ``torch.optim.lr_scheduler.LambdaLR``."""
     steps = sorted(milestones)
     if schedule == "cosine" and (max_epochs is None or max_epochs < 1):
         raise ValueError(f"the cosine schedule needs a positive trainer.max_epochs, got {max_epochs}")
-    if schedule not in ("multistep", "cosine"):
-        raise ValueError(f"unknown lr schedule {schedule!r}; use 'multistep' or 'cosine'")
+    if schedule == "cosine_step" and not cosine_epochs:
+        raise ValueError("the cosine_step schedule needs cosine_epochs > 0")
+    if schedule not in ("multistep", "cosine", "cosine_step"):
+        raise ValueError(f"unknown lr schedule {schedule!r}; use 'multistep', 'cosine' or 'cosine_step'")
 
     def factor(epoch: int) -> float:
         if epoch < warmup_epochs:
             return (epoch + 1) / warmup_epochs
-        if schedule == "multistep":
+        if schedule == "cosine_step":
+            cos = 0.5 * (1.0 + math.cos(math.pi * (epoch - warmup_epochs) / cosine_epochs))
+            if epoch < warmup_epochs + cosine_epochs and cos > cosine_floor:
+                return cos
+        if schedule != "cosine":
             return gamma ** bisect.bisect_right(steps, epoch)
         progress = (epoch - warmup_epochs) / max(1, max_epochs - warmup_epochs)
         return 0.5 * (1.0 + math.cos(math.pi * progress))

@@ -54,9 +54,12 @@ class RecognitionTask(pl.LightningModule):
             by the CLI; this task uses the first two and stores the label maps with the checkpoint.
         optimizer: ``"sgd"`` (momentum, Nesterov) or ``"adamw"``.
         lr, momentum, nesterov, weight_decay: optimiser settings (CTR-GCN's official values by default).
-        lr_schedule: ``"multistep"`` (warm-up then ``lr_gamma`` at each of ``milestones``) or ``"cosine"``
-            (warm-up then a half-cosine to 0 at ``trainer.max_epochs``); the LR is set once per epoch.
+        lr_schedule: ``"multistep"`` (warm-up then ``lr_gamma`` at each of ``milestones``), ``"cosine"``
+            (warm-up then a half-cosine to 0 at ``trainer.max_epochs``) or ``"cosine_step"``; the LR is set
+            once per epoch.
         warmup_epochs: linear warm-up epochs (``lr * (e + 1) / warmup_epochs``); 0 for none.
+        cosine_epochs, cosine_floor: ``"cosine_step"`` only (DeGCN's hybrid: a half-cosine over
+            ``cosine_epochs`` while the factor stays above ``cosine_floor``, then ``milestones``).
         label_smoothing: passed to the network's ``forward_train``.
         train_min_ratio: below 1, every training sample is cut at an observation ratio drawn from
             ``U(train_min_ratio, 1)`` of its observed frames (later frames zeroed, as the DataModule's
@@ -82,6 +85,8 @@ class RecognitionTask(pl.LightningModule):
         warmup_epochs: int = 5,
         milestones: Sequence[int] = (35, 55),
         lr_gamma: float = 0.1,
+        cosine_epochs: int | None = None,
+        cosine_floor: float = 0.1,
         label_smoothing: float = 0.0,
         train_min_ratio: float = 1.0,
     ) -> None:
@@ -197,7 +202,11 @@ class RecognitionTask(pl.LightningModule):
     # --- optimisation ------------------------------------------------------------------------------------
     def param_groups(self) -> list[dict[str, Any]]:
         """Parameter groups for the optimiser (one group of every trainable parameter); subclasses may give
-        groups their own ``lr`` (the schedule scales each group's LR by the same factor)."""
+        groups their own ``lr`` (the schedule scales each group's LR by the same factor). A network with
+        per-parameter weight decay in its official recipe (Shift-GCN) provides ``weight_decay_groups``."""
+        groups = getattr(self.net, "weight_decay_groups", None)
+        if callable(groups):
+            return groups(self.hparams.weight_decay)
         return [{"params": [p for p in self.parameters() if p.requires_grad]}]
 
     def configure_optimizers(self) -> dict[str, Any]:
@@ -206,7 +215,13 @@ class RecognitionTask(pl.LightningModule):
             self.param_groups(), hp.optimizer, hp.lr, hp.momentum, hp.nesterov, hp.weight_decay
         )
         factor = lr_factor(
-            hp.lr_schedule, hp.warmup_epochs, hp.milestones, hp.lr_gamma, self.trainer.max_epochs
+            hp.lr_schedule,
+            hp.warmup_epochs,
+            hp.milestones,
+            hp.lr_gamma,
+            self.trainer.max_epochs,
+            hp.cosine_epochs,
+            hp.cosine_floor,
         )
         scheduler = torch.optim.lr_scheduler.LambdaLR(optimizer, factor)
         return {"optimizer": optimizer, "lr_scheduler": {"scheduler": scheduler, "interval": "epoch"}}

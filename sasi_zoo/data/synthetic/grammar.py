@@ -10,10 +10,9 @@ Design (documented in ``docs/synthetic_benchmark.md``):
   three, ``stretch`` three, ``look_around`` four, ``sit_down`` three, ``raise_right_arm``, ``crouch_down``
   and ``lie_down`` two each), and a quarter of all composite sequences open with an idle ``stand``, so that
   the first quarter of a sequence is often ambiguous;
-* order twins: ``fetch_object``/``put_object_away`` (``pick_up`` and ``put_down`` are exact time mirrors),
-  ``greet_friend``/``hail_taxi`` and ``warm_up``/``cool_down`` have the same distribution of primitives in
-  different orders, so order-free (pooled) motion statistics cannot separate them while the sub-action
-  sequence can;
+* order twins: ``fetch_object``/``put_object_away`` (``pick_up`` and ``put_down`` are exact time mirrors)
+  and ``greet_friend``/``hail_taxi`` have the same distribution of primitives in different orders, so
+  order-free (pooled) motion statistics cannot separate them while the sub-action sequence can;
 * the full sub-action sequence nearly determines the action, but some actions differ only by
   kinematically close sub-actions (``pick_up``/``put_down``, ``drink``/``eat``/``phone_call``) or by order;
 * four actions are a single primitive (``frame_ann: null`` in the JSON, as BABEL does for one-action
@@ -218,7 +217,6 @@ ACTIONS: tuple[HolisticAction, ...] = (
     H("phone_call", Seq(Opt("look_around", 0.4), "phone_call", Opt("nod", 0.5), Opt("walk", 0.4))),
     # stretch first
     H("warm_up", Seq("stretch", EXERCISES)),
-    H("cool_down", Seq(EXERCISES, "stretch")),  # order twin of warm_up
     H("do_squats", Seq("stretch", Rep("squat", 2, 4))),
     H("do_jumping_jacks", Seq("stretch", Rep("jumping_jack", 1, 3), Opt("march", 0.4))),
     # raise right arm first
@@ -250,7 +248,7 @@ RANK_ORDER: tuple[str, ...] = (
     "fetch_object", "sit_on_chair", "walk", "put_object_away", "greet_friend", "tidy_up", "open_door",
     "stand", "drink_water", "phone_call", "search_for_something", "carry_box", "eat_meal", "wave",
     "work_at_desk", "throw_ball", "wait_for_bus", "run", "go_jogging", "clean_table", "hail_taxi",
-    "give_directions", "relax_on_sofa", "kick_ball", "ask_question", "warm_up", "cool_down", "push_cart",
+    "give_directions", "relax_on_sofa", "kick_ball", "ask_question", "warm_up", "push_cart",
     "take_nap",
     "do_squats", "call_for_help", "do_jumping_jacks", "hide", "shadow_boxing", "salute_flag", "do_situps",
     "play_hopscotch",

@@ -228,7 +228,6 @@ SEQ_LABELS: dict[str, tuple[tuple[str, ...], tuple[str, ...]]] = {
         ("make a phone call", "making a phone call", "makes a phone call"),
     ),
     "warm_up": (("warm up", "exercise/training"), ("warm up", "warming up", "warms up")),
-    "cool_down": (("cool down", "exercise/training"), ("cool down", "cooling down", "cools down")),
     "do_squats": (("squat", "exercise/training"), ("do squats", "doing squats", "does squats")),
     "do_jumping_jacks": (
         ("jumping jacks", "exercise/training"),
@@ -330,7 +329,6 @@ _VERBS = (
     "straighten",
     "stay",
     "bound",
-    "cool",
 )
 _IRREGULAR = {
     "lying": "lie",
