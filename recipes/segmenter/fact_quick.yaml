@@ -3,12 +3,12 @@
 # recipes/segmenter/fact.yaml, with smaller widths (hid 256: 113 sub-action logits + 143 feature channels,
 # frame branch 64 x 6 layers,
 # token decoder 64-d / 2 layers / 4 heads), T = 64 frames, lr 1e-3 (FACT: 1e-4, too slow for a minute-scale
-# budget), channel masking 0.3 (Breakfast's; GTEA 0.5), 20 epochs of 25 random training batches of 8;
+# budget), channel masking 0.3 (Breakfast's; GTEA 0.5), 80 epochs of 25 random training batches of 8;
 # validation on 96 and test on 208 sequences per ratio (limit_*_batches; drop them for the full splits).
 # Baseline with the identical budget: recipes/segmenter/framewise_quick.yaml.
 seed_everything: 0
 trainer:
-  max_epochs: 20
+  max_epochs: 80
   limit_train_batches: 25
   limit_val_batches: 6
   limit_test_batches: 13

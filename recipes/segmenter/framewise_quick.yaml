@@ -3,7 +3,7 @@
 # epochs, batches and optimiser.
 seed_everything: 0
 trainer:
-  max_epochs: 20
+  max_epochs: 80
   limit_train_batches: 25
   limit_val_batches: 6
   limit_test_batches: 13

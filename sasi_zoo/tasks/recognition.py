@@ -44,6 +44,27 @@ def ratio_tag(ratio: float) -> str:
     return f"or{round(float(ratio) * 100)}"
 
 
+def write_test_results(
+    task: pl.LightningModule, results: dict[str, dict[str, float]], summary: str, **extra: Any
+) -> Path:
+    """Write a task's per-ratio test metrics (and what produced them) as ``test_results.json``, atomically,
+    and log ``summary`` (the task's table of ``results``)."""
+    log_dir = Path(task.trainer.log_dir or task.trainer.default_root_dir)
+    payload = {
+        "model": task.hparams.model,
+        "model_args": dict(task.hparams.model_args or {}),
+        "task": type(task).__name__,
+        "num_parameters": count_parameters(task.net),
+        **extra,
+        "checkpoint": str(task.trainer.ckpt_path) if task.trainer.ckpt_path else None,
+        "test_ratios": {tag: task._test_ratio_of[tag] for tag in results},
+        "metrics": results,
+    }
+    path = write_json_atomic(log_dir / RESULTS_FILENAME, payload)
+    rank_zero_info(summary + f"\nresults written to {path}")
+    return path
+
+
 class RecognitionTask(pl.LightningModule):
     """Train, validate and test a registered network on holistic action labels.
 
@@ -178,19 +199,7 @@ class RecognitionTask(pl.LightningModule):
             self._write_results(results)
 
     def _write_results(self, results: dict[str, dict[str, float]]) -> None:
-        log_dir = Path(self.trainer.log_dir or self.trainer.default_root_dir)
-        payload = {
-            "model": self.hparams.model,
-            "model_args": dict(self.hparams.model_args or {}),
-            "task": type(self).__name__,
-            "num_parameters": count_parameters(self.net),
-            "num_classes": self.hparams.num_classes,
-            "checkpoint": str(self.trainer.ckpt_path) if self.trainer.ckpt_path else None,
-            "test_ratios": {tag: self._test_ratio_of[tag] for tag in results},
-            "metrics": results,
-        }
-        path = write_json_atomic(log_dir / RESULTS_FILENAME, payload)
-        rank_zero_info(format_results(results) + f"\nresults written to {path}")
+        write_test_results(self, results, format_results(results), num_classes=self.hparams.num_classes)
 
     # --- predict -----------------------------------------------------------------------------------------
     def predict_step(

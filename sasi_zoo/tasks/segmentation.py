@@ -20,13 +20,11 @@ from typing import Any
 
 import lightning.pytorch as pl
 import torch
-from lightning.pytorch.utilities import rank_zero_info
 from torch import Tensor, nn
 
 from sasi_zoo.metrics.segmentation import SegmentationMetrics
-from sasi_zoo.models.backbones.base import count_parameters
 from sasi_zoo.models.registry import create_model
-from sasi_zoo.tasks.recognition import RESULTS_FILENAME, ratio_tag, write_json_atomic
+from sasi_zoo.tasks.recognition import ratio_tag, write_test_results
 
 FROM_DATA = ("num_sub_actions", "max_sub_actions", "in_channels")
 METRIC_NAMES = ("edit", "f1_10", "f1_25", "f1_50", "frame_acc", "action_acc")
@@ -127,20 +125,13 @@ class SegmentationTask(pl.LightningModule):
             self._write_results(results)
 
     def _write_results(self, results: dict[str, dict[str, float]]) -> None:
-        log_dir = Path(self.trainer.log_dir or self.trainer.default_root_dir)
-        payload = {
-            "model": self.hparams.model,
-            "model_args": dict(self.hparams.model_args or {}),
-            "task": type(self).__name__,
-            "num_parameters": count_parameters(self.net),
-            "num_sub_actions": self.hparams.num_sub_actions,
-            "max_sub_actions": self.hparams.max_sub_actions,
-            "checkpoint": str(self.trainer.ckpt_path) if self.trainer.ckpt_path else None,
-            "test_ratios": {tag: self._test_ratio_of[tag] for tag in results},
-            "metrics": results,
-        }
-        path = write_json_atomic(log_dir / RESULTS_FILENAME, payload)
-        rank_zero_info(format_results(results) + f"\nresults written to {path}")
+        write_test_results(
+            self,
+            results,
+            format_results(results),
+            num_sub_actions=self.hparams.num_sub_actions,
+            max_sub_actions=self.hparams.max_sub_actions,
+        )
 
     # --- predict -----------------------------------------------------------------------------------------
     def predict_step(
