@@ -245,3 +245,18 @@ def test_ctrgcn_rotation_conventions():
     for _ in range(20):
         r = RandomRotation(0.3)(np.eye(3)).T
         assert np.arccos(np.clip((np.trace(r) - 1) / 2, -1, 1)) <= 0.9 + 1e-9
+
+
+def test_train_sequence_without_holistic_text_is_dropped_not_a_crash(tmp_path):
+    # at label_level="act_cat" a sequence label without act_cat has no holistic text; its frame labels
+    # (here a category used nowhere else) must not be looked up in the merge map
+    root = write_tiny_dataset(tmp_path)
+    path = root / "babel_v1.0_release" / "train.json"
+    recs = json.loads(path.read_text())
+    first = next(iter(recs.values()))
+    first["seq_ann"]["labels"][0]["act_cat"] = None
+    first["frame_ann"]["labels"][0]["act_cat"] = ["uniquecat"]
+    path.write_text(json.dumps(recs))
+    dm = make_dm(root, label_level="act_cat")
+    assert "uniquecat" not in dm.label_maps["sub_actions"]
+    assert dm.prepared.summary["samples"]["train"] == 11

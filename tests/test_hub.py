@@ -54,3 +54,36 @@ def test_unknown_repo_offline_fails_at_once_in_words(monkeypatch):
     assert __import__("os").environ.get("HF_HUB_OFFLINE") == "1"
     with pytest.raises(FileNotFoundError, match="neither a local folder"):
         sasi_zoo.from_pretrained("nobody/not-a-sasi-model")
+
+
+def _task_checkpoint(task, path):
+    torch.save({"hyper_parameters": dict(task.hparams), "state_dict": task.state_dict()}, path)
+    return path
+
+
+def test_sasi_and_segmenter_lightning_checkpoints_load(tmp_path):
+    """Linked arguments beyond num_classes/in_channels: SASI's label maps, the segmenters' sizes."""
+    from sasi_zoo.models.sasi import TINY_LABEL_MAPS
+    from sasi_zoo.tasks.sasi import SASITask
+    from sasi_zoo.tasks.segmentation import SegmentationTask
+
+    torch.manual_seed(0)
+    cfg = tiny_config("sasi_ctrgcn")
+    sasi_task = SASITask(
+        model="sasi_ctrgcn",
+        model_args={k: v for k, v in cfg.items() if k not in ("num_classes", "label_maps")},
+        num_classes=4,
+        num_sub_actions=len(TINY_LABEL_MAPS["sub_actions"]),
+        max_sub_actions=3,
+        label_maps=TINY_LABEL_MAPS,
+        sub_action_source="ground_truth",
+    )
+    loaded = sasi_zoo.from_pretrained(_task_checkpoint(sasi_task, tmp_path / "sasi.ckpt"))
+    assert loaded.label_maps == TINY_LABEL_MAPS
+    torch.testing.assert_close(loaded.fc.weight, sasi_task.net.fc.weight)
+
+    cfg = tiny_config("fact")
+    sizes = {k: cfg.pop(k) for k in ("num_sub_actions", "max_sub_actions")}
+    seg_task = SegmentationTask(model="fact", model_args=cfg, in_channels=3, **sizes)
+    loaded = sasi_zoo.from_pretrained(_task_checkpoint(seg_task, tmp_path / "seg.ckpt"))
+    assert loaded.num_sub_actions == sizes["num_sub_actions"]

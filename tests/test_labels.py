@@ -39,7 +39,7 @@ def test_average_linkage_does_not_chain():
 
 def test_group_name_ties_shorter_then_alphabetical():
     emb = np.stack([unit(0), unit(1), unit(2)])
-    assert set(L.group_labels(["walk on", "walks", "walky"], emb, 0.9).values()) == {"walks"}
+    assert set(L.group_labels(["walk on", "walky", "walks"], emb, 0.9).values()) == {"walks"}
 
 
 def test_frequency_vocab():

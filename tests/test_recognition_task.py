@@ -119,3 +119,32 @@ def test_cosine_step_schedule_matches_degcn_by_hand():
     assert f(53) == pytest.approx(0.1)
     assert f(60) == pytest.approx(0.01)
     assert f(75) == pytest.approx(0.001)
+
+
+def test_test_loop_logs_and_writes_one_metric_set_per_observation_ratio(tmp_path) -> None:
+    """One test loader per ratio -> ``test/top1@or25`` ... logged, and the same numbers in the JSON."""
+    import json
+
+    torch.manual_seed(0)
+    task = RecognitionTask("ctrgcn", tiny_config("ctrgcn"), num_classes=3, in_channels=4)
+
+    def loader(ratio: float, n: int) -> torch.utils.data.DataLoader:
+        y = torch.arange(n) % 3
+        batch = {"x": torch.randn(n, 4, 16, 25, 1), "y": y, "ratio": torch.full((n,), ratio)}
+        return torch.utils.data.DataLoader([batch], batch_size=None)
+
+    trainer = pl.Trainer(
+        default_root_dir=tmp_path,
+        logger=False,
+        enable_progress_bar=False,
+        enable_model_summary=False,
+        accelerator="cpu",
+    )
+    trainer.test(task, dataloaders=[loader(0.25, 4), loader(0.5, 6)], verbose=False)
+    results = json.loads((tmp_path / "test_results.json").read_text())
+    assert set(results["metrics"]) == {"or25", "or50"}
+    assert [results["metrics"][t]["num_samples"] for t in ("or25", "or50")] == [4, 6]
+    for tag in ("or25", "or50"):
+        for name in ("top1", "top5", "top1_macro"):
+            logged = float(trainer.callback_metrics[f"test/{name}@{tag}"])
+            assert logged == pytest.approx(results["metrics"][tag][name])

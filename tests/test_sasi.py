@@ -191,3 +191,33 @@ def test_task_step_with_ground_truth_sub_actions():
             label_maps=TINY_LABEL_MAPS,
             segmenter_checkpoint="nowhere.ckpt",
         )
+    with pytest.raises(ValueError, match="train_min_ratio"):  # uncut sub_labels would leak the future
+        SASITask(
+            model="sasi_ctrgcn",
+            model_args=task.hparams.model_args,
+            num_classes=4,
+            num_sub_actions=6,
+            label_maps=TINY_LABEL_MAPS,
+            sub_action_source="ground_truth",
+            train_min_ratio=0.5,
+        )
+
+
+def test_text_lr_ratio_puts_the_text_encoder_in_its_own_group():
+    from sasi_zoo.tasks.sasi import SASITask
+
+    cfg = tiny_config("sasi_ctrgcn")
+    task = SASITask(
+        model="sasi_ctrgcn",
+        model_args={k: v for k, v in cfg.items() if k not in ("num_classes", "label_maps")},
+        num_classes=4,
+        num_sub_actions=len(TINY_LABEL_MAPS["sub_actions"]),
+        label_maps=TINY_LABEL_MAPS,
+        sub_action_source="ground_truth",
+        lr=0.1,
+        text_lr_ratio=0.5,
+    )
+    rest, text = task.param_groups()
+    assert {id(p) for p in text["params"]} == {id(p) for p in task.net.labels.parameters()}
+    assert text["lr"] == pytest.approx(0.05) and "lr" not in rest
+    assert len(rest["params"]) + len(text["params"]) == len(list(task.parameters()))

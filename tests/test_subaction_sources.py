@@ -5,6 +5,7 @@ from __future__ import annotations
 import pytest
 import torch
 
+from sasi_zoo.data.batch import IGNORE_INDEX
 from sasi_zoo.tasks.subaction_sources import GroundTruthSource, corrupt_sequence, inject_errors
 
 K = 1001  # "none" + 1000 classes: a random wrong class almost never equals a true one by chance
@@ -96,3 +97,29 @@ def test_ground_truth_source_seeds_by_sample_id():
     assert torch.equal(out["sub_labels"][0], out["sub_labels"][1])  # same sequence id, same errors
     again = src(batch)
     assert torch.equal(out["sub_labels"], again["sub_labels"])  # the same at every epoch
+
+
+@pytest.mark.parametrize("seg_frames", [None, 16, 24])
+def test_segmenter_source_never_reads_frames_after_the_observed_prefix(tmp_path, seg_frames):
+    """Same or other segmenter frame count (resampled): the unobserved frames cannot change the output."""
+    from sasi_zoo.models import tiny_config
+    from sasi_zoo.tasks.segmentation import SegmentationTask
+    from sasi_zoo.tasks.subaction_sources import SegmenterSource
+
+    torch.manual_seed(0)
+    cfg = tiny_config("fact")
+    sizes = {k: cfg.pop(k) for k in ("num_sub_actions", "max_sub_actions")}
+    task = SegmentationTask(model="fact", model_args=cfg, in_channels=3, **sizes)
+    path = tmp_path / "seg.ckpt"
+    torch.save({"hyper_parameters": dict(task.hparams), "state_dict": task.state_dict()}, path)
+    source = SegmenterSource(str(path), sizes["num_sub_actions"], seg_frames)
+
+    x, _ = task.net.example_inputs(batch_size=2, num_frames=16)
+    valid_len = torch.tensor([16, 7])
+    noisy = x.clone()
+    noisy[1, :, 7:] = 100 * torch.randn_like(noisy[1, :, 7:])
+    a = source({"x": x, "valid_len": valid_len})
+    b = source({"x": noisy, "valid_len": valid_len})
+    for key in ("sub_labels", "sub_mask", "frame_labels"):
+        torch.testing.assert_close(a[key], b[key])
+    assert (a["frame_labels"][1, 7:] == IGNORE_INDEX).all() and (a["frame_labels"][1, :7] >= 0).all()

@@ -47,8 +47,12 @@ def _atomic(path: Path, write) -> None:
         raise
 
 
+def atomic_write_bytes(path: Path, data: bytes) -> None:
+    _atomic(Path(path), lambda f: f.write(data))
+
+
 def atomic_write_json(path: Path, obj: Any) -> None:
-    _atomic(Path(path), lambda f: f.write(json.dumps(obj, indent=2, sort_keys=False).encode()))
+    atomic_write_bytes(path, json.dumps(obj, indent=2, sort_keys=False).encode())
 
 
 def atomic_save_npz(path: Path, **arrays: np.ndarray) -> None:

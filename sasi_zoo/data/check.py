@@ -63,6 +63,6 @@ def check_dataset(
         with warnings.catch_warnings():
             warnings.simplefilter("ignore")
             out = prepare(cfg, cache_dir, progress)
-    except (FileNotFoundError, OSError) as e:
+    except OSError as e:  # incl. FileNotFoundError: a missing release file or text model
         return CheckReport(str(root), {}, [str(e)])
     return CheckReport(str(root), out.summary, list(out.problems))

@@ -21,11 +21,10 @@ from torch.utils.data import DataLoader
 
 from sasi_zoo.data.dataset import BabelDataset
 from sasi_zoo.data.labels import LABEL_LEVELS
+from sasi_zoo.data.motion import NUM_JOINTS
 from sasi_zoo.data.prepare import RELEASE_DIR, SPLIT_CODES, PrepareConfig, Prepared, prepare
 from sasi_zoo.data.samples import OR_POLICIES, observed_length
 from sasi_zoo.data.transforms import RandomRotation
-
-NUM_JOINTS = 25
 
 
 class BabelDataModule(L.LightningDataModule):

@@ -165,7 +165,8 @@ def _build(cfg: PrepareConfig, cache_dir: Path, progress: bool) -> Prepared:
     raw_counts = Counter(t for h, subs in texts["train"] for t in [h, *(s[0] for s in subs)] if t)
     merge = _merge_map(cfg, texts, raw_counts, cache_dir)
     action_counts = Counter(merge[h] for h, _ in texts["train"] if h and h != TRANSITION)
-    sub_counts = Counter(merge[s[0]] for _, subs in texts["train"] for s in subs)
+    # sequences without a holistic text are dropped below and their texts are not in ``merge``
+    sub_counts = Counter(merge[s[0]] for h, subs in texts["train"] if h for s in subs)
     actions = frequency_vocab(action_counts, cfg.num_classes, cfg.min_count)
     sub_actions = [NONE_TEXT, *frequency_vocab(sub_counts, exclude=[NONE_TEXT])]
     action_idx = {a: i for i, a in enumerate(actions)}

@@ -19,7 +19,7 @@ from safetensors.torch import load_file, save_file
 from torch import nn
 
 from sasi_zoo import __version__
-from sasi_zoo.models.registry import create_model
+from sasi_zoo.models.registry import create_model, list_models
 
 CONFIG_NAME = "config.json"
 WEIGHTS_NAME = "model.safetensors"
@@ -84,7 +84,25 @@ def _from_lightning_checkpoint(path: Path, map_location: str, overrides: dict[st
 
 
 def _linked_args(hparams: dict[str, Any]) -> dict[str, Any]:
-    return {k: hparams[k] for k in ("num_classes", "in_channels") if k in hparams}
+    """The constructor arguments a task links from the data rather than storing in ``model_args``: the
+    segmenters' ``num_sub_actions``/``max_sub_actions``/``in_channels`` (``SegmentationTask``), the
+    recognition networks' ``num_classes``/``in_channels``, plus the label maps for SASI (``SASITask``)
+    and the class descriptions made from them for GAP (``GAPTask``)."""
+    name = hparams["model"]
+    if name in list_models(module="segmenters"):
+        keys: tuple[str, ...] = ("num_sub_actions", "max_sub_actions", "in_channels")
+    else:
+        keys = ("num_classes", "in_channels")
+        if name in list_models(module="sasi"):
+            keys += ("label_maps",)
+    args = {k: hparams[k] for k in keys if k in hparams}
+    label_maps = hparams.get("label_maps")
+    model_args = hparams.get("model_args") or {}
+    if name in list_models(module="gap") and label_maps and "class_descriptions" not in model_args:
+        from sasi_zoo.models.gap_descriptions import class_descriptions
+
+        args["class_descriptions"] = class_descriptions(list(label_maps["actions"]))
+    return args
 
 
 def _load_state(model: nn.Module, state: dict[str, torch.Tensor], overrides: dict[str, Any]) -> None:

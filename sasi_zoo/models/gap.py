@@ -61,7 +61,7 @@ from sasi_zoo.models.backbones.base import conv_init
 from sasi_zoo.models.backbones.ctrgcn import CTRGCN
 from sasi_zoo.models.gap_descriptions import PartDescription, global_prompts, part_prompts
 from sasi_zoo.models.registry import register_model
-from sasi_zoo.models.text.cache import LabelEmbedder, build_text_encoder
+from sasi_zoo.models.text.cache import LabelEmbedder, text_encoder_from_args
 
 # 0-based NTU-25 joints of GAP's joint model (Model_lst_4part), in the order of text types 1-4.
 PART_JOINTS: dict[str, tuple[int, ...]] = {
@@ -174,16 +174,9 @@ class GAPCTRGCN(CTRGCN):
         descriptions = [PartDescription.from_list(list(d)) for d in class_descriptions]
         self.prompts = PromptVocabulary(descriptions)
 
-        text_kwargs: dict[str, Any] = {}
-        if text_encoder == "clip":
-            text_kwargs = {
-                "config": text_config,
-                "pretrained": text_pretrained,
-                "quick_gelu": text_quick_gelu,
-            }
-        encoder = build_text_encoder(text_encoder, **text_kwargs)
-        if freeze_text:
-            encoder.requires_grad_(False)
+        encoder = text_encoder_from_args(
+            text_encoder, text_config, text_pretrained, text_quick_gelu, freeze_text
+        )
         self.text = LabelEmbedder(encoder, self.prompts.texts)
 
         self.heads = TextHeads(self.feature_dim, encoder.output_dim)

@@ -103,7 +103,8 @@ def hop_distance(num_nodes: int, edges: tuple[tuple[int, int], ...], max_hop: in
 
 
 def spatial_graph(layout: Layout | str = "ntu25") -> np.ndarray:
-    """The 3-subset ``{I, In, Out}`` adjacency of 2s-AGCN / CTR-GCN / Shift-GCN, shape ``(3, V, V)``."""
+    """The 3-subset ``{I, In, Out}`` adjacency of 2s-AGCN / CTR-GCN / DeGCN / Skeleton-MixFormer,
+    shape ``(3, V, V)``."""
     layout = get_layout(layout) if isinstance(layout, str) else layout
     v = layout.num_joints
     eye = edge2mat(tuple((i, i) for i in range(v)), v)
@@ -145,13 +146,6 @@ def stgcn_graph(layout: Layout | str = "ntu25", strategy: str = "spatial", max_h
         else:
             parts.extend([root + close, further])
     return np.stack(parts)
-
-
-def hop_adjacency(layout: Layout | str = "ntu25", num_hops: int = 1) -> np.ndarray:
-    """Binary ``(V, V)`` matrix of joint pairs within ``num_hops`` hops (self included)."""
-    layout = get_layout(layout) if isinstance(layout, str) else layout
-    dist = hop_distance(layout.num_joints, layout.inward, num_hops)
-    return (dist <= num_hops).astype(np.float32)
 
 
 def ntu25_hyperformer_layout() -> Layout:

@@ -43,7 +43,7 @@ from sasi_zoo.data.batch import NONE_INDEX
 from sasi_zoo.models.fusion.mlp import masked_mean
 from sasi_zoo.models.fusion.simple import build_fusion
 from sasi_zoo.models.registry import create_model, register_model
-from sasi_zoo.models.text.cache import LabelEmbedder, build_text_encoder
+from sasi_zoo.models.text.cache import LabelEmbedder, text_encoder_from_args
 
 TINY_LABEL_MAPS = {
     "actions": ["walk", "sit", "wave", "throw"],
@@ -111,16 +111,9 @@ class SASI(nn.Module):
             backbone, num_classes=num_classes, in_channels=in_channels, **(backbone_args or {})
         )
         d = self.backbone.feature_dim
-        text_kwargs: dict[str, Any] = {}
-        if text_encoder == "clip":
-            text_kwargs = {
-                "config": text_config,
-                "pretrained": text_pretrained,
-                "quick_gelu": text_quick_gelu,
-            }
-        encoder = build_text_encoder(text_encoder, **text_kwargs)
-        if freeze_text:
-            encoder.requires_grad_(False)
+        encoder = text_encoder_from_args(
+            text_encoder, text_config, text_pretrained, text_quick_gelu, freeze_text
+        )
         texts = [prompt.format(t) for t in subs + actions]
         self.labels = LabelEmbedder(encoder, texts, source=text_source)
         d_text = encoder.output_dim

@@ -23,7 +23,7 @@ from torch import Tensor, nn
 
 from sasi_zoo.models.gap_descriptions import class_descriptions, coverage
 from sasi_zoo.models.registry import create_model
-from sasi_zoo.tasks.recognition import RecognitionTask
+from sasi_zoo.tasks.recognition import RecognitionTask, lr_ratio_groups
 
 
 class GAPTask(RecognitionTask):
@@ -69,12 +69,4 @@ class GAPTask(RecognitionTask):
     def param_groups(self) -> list[dict[str, Any]]:
         if self.hparams.text_lr_ratio == 1.0:
             return super().param_groups()
-        text = {id(p) for p in self.net.text.parameters()}
-        trainable = [p for p in self.parameters() if p.requires_grad]
-        return [
-            {"params": [p for p in trainable if id(p) not in text]},
-            {
-                "params": [p for p in trainable if id(p) in text],
-                "lr": self.hparams.lr * self.hparams.text_lr_ratio,
-            },
-        ]
+        return lr_ratio_groups(self, self.net.text, self.hparams.text_lr_ratio)

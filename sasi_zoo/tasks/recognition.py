@@ -236,6 +236,17 @@ class RecognitionTask(pl.LightningModule):
         return {"optimizer": optimizer, "lr_scheduler": {"scheduler": scheduler, "interval": "epoch"}}
 
 
+def lr_ratio_groups(task: pl.LightningModule, module: nn.Module, ratio: float) -> list[dict[str, Any]]:
+    """Two parameter groups of ``task``'s trainable parameters: those of ``module`` (a text encoder) at
+    ``ratio * lr``, the rest at the task's ``lr`` (SASI's and GAP's ``text_lr_ratio``)."""
+    own = {id(p) for p in module.parameters()}
+    trainable = [p for p in task.parameters() if p.requires_grad]
+    return [
+        {"params": [p for p in trainable if id(p) not in own]},
+        {"params": [p for p in trainable if id(p) in own], "lr": task.hparams.lr * ratio},
+    ]
+
+
 def random_observation_cut(batch: dict[str, Tensor], min_ratio: float) -> dict[str, Tensor]:
     """Keep the first ``ceil(r * valid_len)`` frames of each sample, ``r ~ U(min_ratio, 1)``; zero the rest
     (``frame_labels`` there become ``IGNORE_INDEX``). Returns a new batch; the input is not modified."""

@@ -20,7 +20,7 @@ from typing import Any, Literal
 from torch import Tensor, nn
 
 from sasi_zoo.models.registry import create_model
-from sasi_zoo.tasks.recognition import RecognitionTask
+from sasi_zoo.tasks.recognition import RecognitionTask, lr_ratio_groups
 from sasi_zoo.tasks.subaction_sources import GroundTruthSource, SegmenterSource
 
 DEFAULT_SEGMENTER = "runs/segmenter/fact"
@@ -57,6 +57,11 @@ class SASITask(RecognitionTask):
                 segmenter_checkpoint, hp.num_sub_actions, segmenter_num_frames
             )
         elif sub_action_source == "ground_truth":
+            if hp.train_min_ratio < 1.0:
+                raise ValueError(
+                    "train_min_ratio < 1 cuts x but not the batch's sub_labels, so the ground-truth source "
+                    "would hand SASI the sub-actions of the cut-off frames; keep train_min_ratio at 1"
+                )
             self.sub_actions = GroundTruthSource(hp.num_sub_actions, segmentation_accuracy, error_seed)
         else:
             raise ValueError(
@@ -100,12 +105,4 @@ class SASITask(RecognitionTask):
     def param_groups(self) -> list[dict[str, Any]]:
         if self.hparams.text_lr_ratio == 1.0:
             return super().param_groups()
-        text = {id(p) for p in self.net.labels.parameters()}
-        trainable = [p for p in self.parameters() if p.requires_grad]
-        return [
-            {"params": [p for p in trainable if id(p) not in text]},
-            {
-                "params": [p for p in trainable if id(p) in text],
-                "lr": self.hparams.lr * self.hparams.text_lr_ratio,
-            },
-        ]
+        return lr_ratio_groups(self, self.net.labels, self.hparams.text_lr_ratio)

@@ -237,7 +237,6 @@ ACTIONS: tuple[HolisticAction, ...] = (
     H("wave", Leaf("wave"), single=True),
     H("stand", Leaf("stand"), single=True),
 )
-ACTION_BY_NAME = {a.name: a for a in ACTIONS}
 STAND_PREFIX_P = 0.25  # probability that a composite sequence opens with an idle "stand"
 ZIPF_EXPONENT = 0.8
 # Frequency rank (most frequent first), fixed by design and independent of the seed: everyday activities

@@ -26,6 +26,7 @@ from typing import Any
 
 import numpy as np
 
+from sasi_zoo.data.cache import atomic_save_npz, atomic_write_bytes
 from sasi_zoo.data.synthetic.compose import Plan, Style, make_plan, render
 from sasi_zoo.data.synthetic.grammar import ACTIONS, CLASS_WEIGHTS, expand_action
 from sasi_zoo.data.synthetic.labels import SEQ_LABELS, SUB_LABELS, TRANSITION, process_label, sample_raw
@@ -217,21 +218,6 @@ def _record(spec: SequenceSpec, plan: Plan, seed: int, annotators: list[str]) ->
     return base | {"seq_ann": seq, "frame_ann": frame}
 
 
-def _atomic_write_bytes(path: Path, data: bytes) -> None:
-    path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = path.with_name(f".{path.name}.tmp{os.getpid()}")
-    tmp.write_bytes(data)
-    os.replace(tmp, path)
-
-
-def _atomic_save_npz(path: Path, joints: np.ndarray, fps: int) -> None:
-    path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = path.with_name(f".{path.name}.tmp{os.getpid()}")
-    with open(tmp, "wb") as f:
-        np.savez(f, joints=joints, fps=np.float64(fps))
-    os.replace(tmp, path)
-
-
 def _track(items: list, progress: bool, description: str) -> Iterable:
     if not progress:
         return items
@@ -272,7 +258,7 @@ def write_synthetic_babel(
                 f"{manifest}. Choose another output folder or delete {out}."
             )
     else:  # first, so that a crashed run with other arguments is never resumed by mistake
-        _atomic_write_bytes(manifest_path, json.dumps(manifest, indent=1).encode())
+        atomic_write_bytes(manifest_path, json.dumps(manifest, indent=1).encode())
     specs, styles = _specs(n, seed)
     annotators = [_uuid(_rng(seed, 5, k)) for k in range(NUM_ANNOTATORS)]
     files: dict[str, dict[str, Any]] = {s: {} for s in ("train", "val", "test", "extra_train")}
@@ -281,11 +267,13 @@ def write_synthetic_babel(
         _, plan = plan_sequence(spec, style, seed)
         motion_path = out / "motion" / spec.feat_p
         if not motion_path.is_file():
-            _atomic_save_npz(motion_path, render_sequence(spec, plan, style, seed), plan.fps)
+            atomic_save_npz(
+                motion_path, joints=render_sequence(spec, plan, style, seed), fps=np.float64(plan.fps)
+            )
         files[spec.split][str(spec.sid)] = _record(spec, plan, seed, annotators)
     for split, records in files.items():
         data = json.dumps(records, indent=1).encode()
         path = out / RELEASE_DIR / f"{split}.json"
         if not (path.is_file() and path.read_bytes() == data):
-            _atomic_write_bytes(path, data)
+            atomic_write_bytes(path, data)
     return out

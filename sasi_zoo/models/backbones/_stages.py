@@ -1,6 +1,8 @@
-"""Pieces shared by the ST-GCN family (ST-GCN, 2s-AGCN, Shift-GCN): the block plan and the data BN.
+"""Pieces shared by the ST-GCN family: the block plan (ST-GCN, 2s-AGCN, Shift-GCN, CTR-GCN), the data BN
+over ``M*V*C`` (2s-AGCN, Shift-GCN, CTR-GCN, DeGCN, MixFormer, BlockGCN), the ``V*C`` one shared by the
+persons (ST-GCN, ProtoGCN) and the graph check.
 
-All three stack ten blocks ``3 -> 64 (no residual), 64 x3, 64 -> 128 (stride 2), 128 x2, 128 -> 256
+The four stack ten blocks ``3 -> 64 (no residual), 64 x3, 64 -> 128 (stride 2), 128 x2, 128 -> 256
 (stride 2), 256 x2``, i.e. ``stage_blocks = (4, 3, 3)`` with ``base_channels = 64``; the first block of
 every later stage doubles the width and halves the frames. Smaller plans build the test-sized versions.
 """
@@ -46,6 +48,14 @@ def person_data_bn(x: Tensor, bn: nn.BatchNorm1d) -> Tensor:
             f"C={c}; build the model with num_persons={m}"
         )
     x = bn(x.permute(0, 4, 3, 1, 2).reshape(n, m * v * c, t))
+    return x.reshape(n, m, v, c, t).permute(0, 1, 3, 4, 2).reshape(n * m, c, t, v)
+
+
+def shared_data_bn(x: Tensor, bn: nn.BatchNorm1d) -> Tensor:
+    """ST-GCN / PYSKL ``'VC'`` data BN over ``V*C`` channels with the persons folded into the batch first
+    (all person slots share the statistics): ``(N, C, T, V, M) -> (N*M, C, T, V)``."""
+    n, c, t, v, m = x.shape
+    x = bn(x.permute(0, 4, 3, 1, 2).reshape(n * m, v * c, t))
     return x.reshape(n, m, v, c, t).permute(0, 1, 3, 4, 2).reshape(n * m, c, t, v)
 
 

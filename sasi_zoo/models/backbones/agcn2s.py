@@ -46,7 +46,13 @@ from sasi_zoo.models.backbones._stages import (
     check_graph,
     person_data_bn,
 )
-from sasi_zoo.models.backbones.base import SkeletonBackbone, bn_init, check_input, conv_init
+from sasi_zoo.models.backbones.base import (
+    SkeletonBackbone,
+    bn_init,
+    check_input,
+    conv_init,
+    residual_branch,
+)
 from sasi_zoo.models.graph import get_layout, spatial_graph
 from sasi_zoo.models.registry import register_model
 
@@ -125,13 +131,7 @@ class AGCNBlock(nn.Module):
         super().__init__()
         self.gcn = AdaptiveGCN(in_channels, out_channels, adjacency)
         self.tcn = unit_tcn(out_channels, out_channels, stride=stride)
-        self.residual: nn.Module | None
-        if not residual:
-            self.residual = None
-        elif in_channels == out_channels and stride == 1:
-            self.residual = nn.Identity()
-        else:
-            self.residual = unit_tcn(in_channels, out_channels, kernel_size=1, stride=stride)
+        self.residual = residual_branch(in_channels, out_channels, stride, residual)
         self.relu = nn.ReLU(inplace=True)
 
     def forward(self, x: Tensor) -> Tensor:

@@ -81,7 +81,22 @@ def conv_init(conv: nn.Conv1d | nn.Conv2d) -> None:
         nn.init.constant_(conv.bias, 0)
 
 
-def fold_persons(x: Tensor) -> tuple[Tensor, int]:
-    """``(N, C, T, V, M) -> (N*M, C, T, V)`` (persons folded into the batch), and ``M``."""
-    n, c, t, v, m = x.shape
-    return x.permute(0, 4, 1, 2, 3).reshape(n * m, c, t, v), m
+def conv_bn(in_channels: int, out_channels: int, stride: int = 1) -> nn.Sequential:
+    """A (temporally strided) 1x1 conv + BN, initialised with ``conv_init`` and BN (1, 0): the CTR-GCN
+    family's ``down`` / residual projection."""
+    conv = nn.Conv2d(in_channels, out_channels, 1, stride=(stride, 1))
+    bn = nn.BatchNorm2d(out_channels)
+    conv_init(conv)
+    bn_init(bn, 1)
+    return nn.Sequential(conv, bn)
+
+
+def residual_branch(
+    in_channels: int, out_channels: int, stride: int, enabled: bool = True
+) -> nn.Module | None:
+    """A block's residual: none when disabled, identity when the shape is kept, else ``conv_bn``."""
+    if not enabled:
+        return None
+    if in_channels == out_channels and stride == 1:
+        return nn.Identity()
+    return conv_bn(in_channels, out_channels, stride)

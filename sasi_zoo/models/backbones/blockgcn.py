@@ -57,7 +57,14 @@ import math
 import torch
 from torch import Tensor, nn
 
-from sasi_zoo.models.backbones.base import SkeletonBackbone, bn_init, check_input, conv_init
+from sasi_zoo.models.backbones._stages import check_graph, person_data_bn
+from sasi_zoo.models.backbones.base import (
+    SkeletonBackbone,
+    bn_init,
+    check_input,
+    conv_bn,
+    conv_init,
+)
 from sasi_zoo.models.backbones.ctrgcn import MultiScaleTCN
 from sasi_zoo.models.graph import get_layout, hop_distance, ntu25_hyperformer_layout
 from sasi_zoo.models.registry import register_model
@@ -144,14 +151,9 @@ class BlockGC(nn.Module):
         )
         for conv in self.mix:
             conv_init(conv)
-        if in_channels != out_channels:
-            self.down: nn.Module = nn.Sequential(
-                nn.Conv2d(in_channels, out_channels, 1), nn.BatchNorm2d(out_channels)
-            )
-            conv_init(self.down[0])
-            bn_init(self.down[1], 1)
-        else:
-            self.down = nn.Identity()
+        self.down: nn.Module = (
+            conv_bn(in_channels, out_channels) if in_channels != out_channels else nn.Identity()
+        )
         self.bn = nn.BatchNorm2d(out_channels)
         bn_init(self.bn, 1e-6)
         self.relu = nn.ReLU(inplace=True)
@@ -183,14 +185,11 @@ class BlockGCNUnit(nn.Module):
         self.gcn = BlockGC(in_channels, out_channels, hops)
         self.tcn = MultiScaleTCN(out_channels, stride=stride)
         self.relu = nn.ReLU(inplace=True)
-        if in_channels == out_channels and stride == 1:
-            self.residual: nn.Module = nn.Identity()
-        else:
-            conv = nn.Conv2d(in_channels, out_channels, 1, stride=(stride, 1))
-            bn = nn.BatchNorm2d(out_channels)
-            conv_init(conv)
-            bn_init(bn, 1)
-            self.residual = nn.Sequential(conv, bn)
+        self.residual: nn.Module = (
+            nn.Identity()
+            if in_channels == out_channels and stride == 1
+            else conv_bn(in_channels, out_channels, stride)
+        )
 
     def forward(self, x: Tensor) -> Tensor:
         return self.relu(self.tcn(self.gcn(x)) + self.residual(x))
@@ -213,8 +212,7 @@ class BlockGCN(SkeletonBackbone):
     ) -> None:
         super().__init__()
         layout = ntu25_hyperformer_layout() if graph == "ntu25" else get_layout(graph)
-        if layout.num_joints != num_joints:
-            raise ValueError(f"graph {graph!r} has {layout.num_joints} joints but num_joints={num_joints}")
+        check_graph(num_joints, layout.num_joints, graph)
         if len(stage_blocks) != 3 or min(stage_blocks) < 1:
             raise ValueError(f"stage_blocks must give three stages of >= 1 block, got {list(stage_blocks)}")
         self.num_classes = num_classes
@@ -253,14 +251,12 @@ class BlockGCN(SkeletonBackbone):
 
     def forward_features(self, x: Tensor) -> Tensor:
         check_input(x, self.in_channels, self.num_joints)
-        n, _, t, v, m = x.shape
+        n, m = x.shape[0], x.shape[-1]
         if m != self.num_persons:
             raise ValueError(f"BlockGCN was built for num_persons={self.num_persons}, got M={m}")
         topo = self.topo(x)
         h = self.joint_embed(self.relative_joints(x).permute(0, 4, 2, 3, 1)) + self.pos_embed  # (N,M,T,V,D)
-        d = h.shape[-1]
-        h = self.data_bn(h.permute(0, 1, 3, 4, 2).reshape(n, m * v * d, t))
-        h = h.reshape(n, m, v, d, t).permute(0, 1, 3, 4, 2).reshape(n * m, d, t, v)
+        h = person_data_bn(h.permute(0, 4, 2, 3, 1), self.data_bn)  # (N*M, D, T, V)
         for block, trans in zip(self.blocks, self.topo_trans):
             h = block(h + trans(topo, m))
         return h.reshape(n, m, *h.shape[1:])

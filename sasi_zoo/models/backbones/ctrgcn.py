@@ -26,11 +26,25 @@ Deviations, all off the official path unless the corresponding option is changed
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 
 import torch
 from torch import Tensor, nn
 
-from sasi_zoo.models.backbones.base import SkeletonBackbone, bn_init, check_input, conv_init
+from sasi_zoo.models.backbones._stages import (
+    OFFICIAL_STAGE_BLOCKS,
+    block_plan,
+    check_graph,
+    person_data_bn,
+)
+from sasi_zoo.models.backbones.base import (
+    SkeletonBackbone,
+    bn_init,
+    check_input,
+    conv_bn,
+    conv_init,
+    residual_branch,
+)
 from sasi_zoo.models.graph import get_layout, spatial_graph
 from sasi_zoo.models.registry import register_model
 
@@ -80,14 +94,9 @@ class UnitGCN(nn.Module):
         self.PA = nn.Parameter(adjacency.clone())
         self.alpha = nn.Parameter(torch.zeros(1))
         self.bn = nn.BatchNorm2d(out_channels)
-        if in_channels != out_channels:
-            self.down: nn.Module = nn.Sequential(
-                nn.Conv2d(in_channels, out_channels, 1), nn.BatchNorm2d(out_channels)
-            )
-            conv_init(self.down[0])
-            bn_init(self.down[1], 1)
-        else:
-            self.down = nn.Identity()
+        self.down: nn.Module = (
+            conv_bn(in_channels, out_channels) if in_channels != out_channels else nn.Identity()
+        )
         bn_init(self.bn, 1e-6)
         self.relu = nn.ReLU(inplace=True)
 
@@ -144,17 +153,7 @@ class TCNGCNBlock(nn.Module):
         self.gcn = UnitGCN(in_channels, out_channels, adjacency, rel_channels)
         self.tcn = MultiScaleTCN(out_channels, stride=stride)
         self.relu = nn.ReLU(inplace=True)
-        self.residual: nn.Module | None
-        if not residual:
-            self.residual = None
-        elif in_channels == out_channels and stride == 1:
-            self.residual = nn.Identity()
-        else:
-            conv = nn.Conv2d(in_channels, out_channels, 1, stride=(stride, 1))
-            bn = nn.BatchNorm2d(out_channels)
-            conv_init(conv)
-            bn_init(bn, 1)
-            self.residual = nn.Sequential(conv, bn)
+        self.residual = residual_branch(in_channels, out_channels, stride, residual)
 
     def forward(self, x: Tensor) -> Tensor:
         y = self.tcn(self.gcn(x))
@@ -174,15 +173,12 @@ class CTRGCN(SkeletonBackbone):
         num_persons: int = 1,
         graph: str = "ntu25",
         base_channels: int = 64,
-        stage_blocks: tuple[int, ...] | list[int] = (4, 3, 3),
+        stage_blocks: Sequence[int] = OFFICIAL_STAGE_BLOCKS,
         drop_out: float = 0.0,
     ) -> None:
         super().__init__()
         layout = get_layout(graph)
-        if layout.num_joints != num_joints:
-            raise ValueError(f"graph {graph!r} has {layout.num_joints} joints but num_joints={num_joints}")
-        if not stage_blocks or min(stage_blocks) < 1:
-            raise ValueError(f"stage_blocks must list at least one block per stage, got {list(stage_blocks)}")
+        check_graph(num_joints, layout.num_joints, graph)
         self.num_classes = num_classes
         self.in_channels = in_channels
         self.num_joints = num_joints
@@ -191,31 +187,32 @@ class CTRGCN(SkeletonBackbone):
 
         self.data_bn = nn.BatchNorm1d(num_persons * in_channels * num_joints)
         bn_init(self.data_bn, 1)
-        blocks: list[nn.Module] = []
-        c_in = in_channels
-        for stage, n_blocks in enumerate(stage_blocks):
-            c_out = base_channels * 2**stage
-            for i in range(n_blocks):
-                first = not blocks
-                rel = 8 if first else max(1, c_in // 8)
-                stride = 2 if stage > 0 and i == 0 else 1
-                blocks.append(TCNGCNBlock(c_in, c_out, adjacency, rel, stride=stride, residual=not first))
-                c_in = c_out
-        self.blocks = nn.Sequential(*blocks)
-        self.feature_dim = c_in
+        plan = block_plan(in_channels, base_channels, stage_blocks)
+        self.blocks = nn.Sequential(
+            *(
+                TCNGCNBlock(
+                    s.in_channels,
+                    s.out_channels,
+                    adjacency,
+                    max(1, s.in_channels // 8) if s.residual else 8,  # the input block: rel = 8
+                    stride=s.stride,
+                    residual=s.residual,
+                )
+                for s in plan
+            )
+        )
+        self.feature_dim = plan[-1].out_channels
         self.drop_out = nn.Dropout(drop_out) if drop_out else nn.Identity()
-        self.fc = nn.Linear(c_in, num_classes)
+        self.fc = nn.Linear(self.feature_dim, num_classes)
         nn.init.normal_(self.fc.weight, 0, math.sqrt(2.0 / num_classes))
         nn.init.zeros_(self.fc.bias)
 
     def forward_features(self, x: Tensor) -> Tensor:
         check_input(x, self.in_channels, self.num_joints)
-        n, c, t, v, m = x.shape
+        n, m = x.shape[0], x.shape[-1]
         if m != self.num_persons:
             raise ValueError(f"CTR-GCN was built for num_persons={self.num_persons}, got M={m}")
-        x = x.permute(0, 4, 3, 1, 2).reshape(n, m * v * c, t)
-        x = self.data_bn(x).reshape(n, m, v, c, t).permute(0, 1, 3, 4, 2).reshape(n * m, c, t, v)
-        x = self.blocks(x)
+        x = self.blocks(person_data_bn(x, self.data_bn))
         return x.reshape(n, m, *x.shape[1:])
 
 
@@ -238,6 +235,6 @@ def ctrgcn(
         num_persons=num_persons,
         graph=graph,
         base_channels=base_channels,
-        stage_blocks=tuple(stage_blocks) if stage_blocks is not None else (4, 3, 3),
+        stage_blocks=tuple(stage_blocks) if stage_blocks is not None else OFFICIAL_STAGE_BLOCKS,
         drop_out=drop_out,
     )

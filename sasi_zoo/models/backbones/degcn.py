@@ -52,6 +52,7 @@ import torch
 import torch.nn.functional as F
 from torch import Tensor, nn
 
+from sasi_zoo.models.backbones._stages import check_graph, person_data_bn
 from sasi_zoo.models.backbones.base import SkeletonBackbone, bn_init, check_input
 from sasi_zoo.models.graph import get_layout, spatial_graph
 from sasi_zoo.models.registry import register_model
@@ -250,8 +251,7 @@ class DeGCN(SkeletonBackbone):
     ) -> None:
         super().__init__()
         layout = get_layout(graph)
-        if layout.num_joints != num_joints:
-            raise ValueError(f"graph {graph!r} has {layout.num_joints} joints but num_joints={num_joints}")
+        check_graph(num_joints, layout.num_joints, graph)
         if not stage_blocks or min(stage_blocks) < 1 or num_streams < 1:
             raise ValueError(
                 f"need >= 1 block per stage and >= 1 stream, got {list(stage_blocks)}, {num_streams}"
@@ -290,11 +290,10 @@ class DeGCN(SkeletonBackbone):
 
     def forward_features(self, x: Tensor) -> Tensor:
         check_input(x, self.in_channels, self.num_joints)
-        n, c, t, v, m = x.shape
+        n, m = x.shape[0], x.shape[-1]
         if m != self.num_persons:
             raise ValueError(f"DeGCN was built for num_persons={self.num_persons}, got M={m}")
-        x = x.permute(0, 4, 3, 1, 2).reshape(n, m * v * c, t)
-        x = self.data_bn(x).reshape(n, m, v, c, t).permute(0, 1, 3, 4, 2).reshape(n * m, c, t, v)
+        x = person_data_bn(x, self.data_bn)
         y = torch.cat([stream(x) for stream in self.streams], dim=1)
         return y.reshape(n, m, *y.shape[1:])
 

@@ -56,6 +56,7 @@ import torch
 from torch import Tensor, nn
 
 from sasi_zoo.models.backbones._resample import resample_frames
+from sasi_zoo.models.backbones._stages import check_graph, person_data_bn
 from sasi_zoo.models.backbones.base import SkeletonBackbone, bn_init, check_input, conv_init
 from sasi_zoo.models.graph import get_layout, spatial_graph
 from sasi_zoo.models.registry import register_model
@@ -231,8 +232,7 @@ class SkeletonMixFormer(SkeletonBackbone):
     ) -> None:
         super().__init__()
         layout = get_layout(graph)
-        if layout.num_joints != num_joints:
-            raise ValueError(f"graph {graph!r} has {layout.num_joints} joints but num_joints={num_joints}")
+        check_graph(num_joints, layout.num_joints, graph)
         if len(stage_blocks) != 3 or min(stage_blocks) < 1:
             raise ValueError(f"stage_blocks must give three stages of >= 1 block, got {list(stage_blocks)}")
         if num_frames % 4:
@@ -276,15 +276,12 @@ class SkeletonMixFormer(SkeletonBackbone):
 
     def forward_features(self, x: Tensor) -> Tensor:
         check_input(x, self.in_channels, self.num_joints)
-        n, _, _, v, m = x.shape
+        n, m = x.shape[0], x.shape[-1]
         if m != self.num_persons:
             raise ValueError(f"Skeleton-MixFormer was built for num_persons={self.num_persons}, got M={m}")
         x = resample_frames(x, self.fixed_num_frames)
-        t = x.shape[2]
         h = self.joint_embed(x.permute(0, 4, 2, 3, 1)) + self.pos_embed  # (N, M, T, V, D)
-        d = h.shape[-1]
-        h = self.data_bn(h.permute(0, 1, 3, 4, 2).reshape(n, m * v * d, t))
-        h = h.reshape(n, m, v, d, t).permute(0, 1, 3, 4, 2).reshape(n * m, d, t, v)
+        h = person_data_bn(h.permute(0, 4, 2, 3, 1), self.data_bn)  # (N*M, D, T, V)
         first = self.stages[0](h)
         second = self.stages[1](first)
         h = self.stages[2](second) + self.retrospect[0](first) + self.retrospect[1](second)

@@ -47,6 +47,7 @@ import torch
 import torch.nn.functional as F
 from torch import Tensor, nn
 
+from sasi_zoo.models.backbones._stages import check_graph, shared_data_bn
 from sasi_zoo.models.backbones.base import SkeletonBackbone, check_input
 from sasi_zoo.models.graph import get_layout, random_graph
 from sasi_zoo.models.registry import register_model
@@ -248,8 +249,7 @@ class ProtoGCN(SkeletonBackbone):
     ) -> None:
         super().__init__()
         layout = get_layout(graph)
-        if layout.num_joints != num_joints:
-            raise ValueError(f"graph {graph!r} has {layout.num_joints} joints but num_joints={num_joints}")
+        check_graph(num_joints, layout.num_joints, graph)
         if num_stages < 1:
             raise ValueError(f"num_stages must be at least 1, got {num_stages}")
         self.num_classes = num_classes
@@ -279,9 +279,8 @@ class ProtoGCN(SkeletonBackbone):
     def _encode(self, x: Tensor) -> tuple[Tensor, Tensor]:
         """Features ``(N, M, D, T', V)`` and the last block's dynamic graph averaged over persons."""
         check_input(x, self.in_channels, self.num_joints)
-        n, c, t, v, m = x.shape
-        x = x.permute(0, 4, 3, 1, 2).reshape(n * m, v * c, t)
-        x = self.data_bn(x).reshape(n, m, v, c, t).permute(0, 1, 3, 4, 2).reshape(n * m, c, t, v)
+        n, m = x.shape[0], x.shape[-1]
+        x = shared_data_bn(x, self.data_bn)
         graph = x
         for block in self.blocks:
             x, graph = block(x)

@@ -58,7 +58,13 @@ from sasi_zoo.models.backbones._stages import (
     check_graph,
     person_data_bn,
 )
-from sasi_zoo.models.backbones.base import SkeletonBackbone, bn_init, check_input, conv_init
+from sasi_zoo.models.backbones.base import (
+    SkeletonBackbone,
+    bn_init,
+    check_input,
+    conv_bn,
+    residual_branch,
+)
 from sasi_zoo.models.graph import get_layout
 from sasi_zoo.models.registry import register_model
 
@@ -133,11 +139,9 @@ class ShiftGCN(nn.Module):
         self.bn = nn.BatchNorm1d(num_joints * out_channels)
         self.register_buffer("shift_in", shift_index(num_joints, in_channels, +1), persistent=False)
         self.register_buffer("shift_out", shift_index(num_joints, out_channels, -1), persistent=False)
-        self.down: nn.Module = nn.Identity()
-        if in_channels != out_channels:
-            self.down = nn.Sequential(nn.Conv2d(in_channels, out_channels, 1), nn.BatchNorm2d(out_channels))
-            conv_init(self.down[0])
-            bn_init(self.down[1], 1)
+        self.down: nn.Module = (
+            conv_bn(in_channels, out_channels) if in_channels != out_channels else nn.Identity()
+        )
         self.relu = nn.ReLU(inplace=True)
 
     def forward(self, x0: Tensor) -> Tensor:
@@ -179,15 +183,7 @@ class ShiftBlock(nn.Module):
         super().__init__()
         self.gcn = ShiftGCN(in_channels, out_channels, num_joints)
         self.tcn = ShiftTCN(out_channels, stride=stride)
-        self.residual: nn.Module | None = None
-        if residual and in_channels == out_channels and stride == 1:
-            self.residual = nn.Identity()
-        elif residual:
-            conv = nn.Conv2d(in_channels, out_channels, 1, stride=(stride, 1))
-            bn = nn.BatchNorm2d(out_channels)
-            conv_init(conv)
-            bn_init(bn, 1)
-            self.residual = nn.Sequential(conv, bn)
+        self.residual = residual_branch(in_channels, out_channels, stride, residual)
         self.relu = nn.ReLU(inplace=True)
 
     def forward(self, x: Tensor) -> Tensor:

@@ -38,7 +38,12 @@ from collections.abc import Sequence
 import torch
 from torch import Tensor, nn
 
-from sasi_zoo.models.backbones._stages import OFFICIAL_STAGE_BLOCKS, block_plan, check_graph
+from sasi_zoo.models.backbones._stages import (
+    OFFICIAL_STAGE_BLOCKS,
+    block_plan,
+    check_graph,
+    shared_data_bn,
+)
 from sasi_zoo.models.backbones.base import SkeletonBackbone, check_input
 from sasi_zoo.models.graph import get_layout, stgcn_graph
 from sasi_zoo.models.registry import register_model
@@ -145,9 +150,8 @@ class STGCN(SkeletonBackbone):
 
     def forward_features(self, x: Tensor) -> Tensor:
         check_input(x, self.in_channels, self.num_joints)
-        n, c, t, v, m = x.shape
-        x = x.permute(0, 4, 3, 1, 2).reshape(n * m, v * c, t)  # persons share the data-BN statistics
-        x = self.data_bn(x).reshape(n, m, v, c, t).permute(0, 1, 3, 4, 2).reshape(n * m, c, t, v)
+        n, m = x.shape[0], x.shape[-1]
+        x = shared_data_bn(x, self.data_bn)  # persons share the data-BN statistics
         for block in self.blocks:
             x = block(x, self.A)
         return x.reshape(n, m, *x.shape[1:])

@@ -43,6 +43,24 @@ def build_text_encoder(name: str = "clip", **kwargs: Any) -> TextEncoder:
     raise ValueError(f"unknown text encoder {name!r}; choose 'clip' or 'sbert'")
 
 
+def text_encoder_from_args(
+    name: str = "clip",
+    config: str | dict[str, Any] = "ViT-B-32",
+    pretrained: str | None = None,
+    quick_gelu: bool = False,
+    freeze: bool = False,
+) -> TextEncoder:
+    """The text encoder of SASI's and GAP's ``text_*`` arguments (``config``, ``pretrained`` and
+    ``quick_gelu`` are CLIP's, ignored for ``"sbert"``), with ``requires_grad=False`` when ``freeze``."""
+    kwargs: dict[str, Any] = {}
+    if name == "clip":
+        kwargs = {"config": config, "pretrained": pretrained, "quick_gelu": quick_gelu}
+    encoder = build_text_encoder(name, **kwargs)
+    if freeze:
+        encoder.requires_grad_(False)
+    return encoder
+
+
 class LabelEmbedder(nn.Module):
     """Embeddings ``(*shape, D)`` for label indices ``(*shape)`` into ``texts`` (see the module doc)."""
 
