@@ -72,7 +72,7 @@ def test_bad_inputs_give_clear_errors() -> None:
     model = create_model("ctrgcn", **tiny_config("ctrgcn"))
     with pytest.raises(ValueError, match="V=25"):
         model(torch.randn(2, 3, 16, 24, 1))
-    with pytest.raises(ValueError, match="num_persons=1"):
+    with pytest.raises(ValueError, match="build the model with num_persons=2"):
         model(torch.randn(2, 3, 16, 25, 2))
     with pytest.raises(ValueError, match="divisible by 4"):
         create_model("ctrgcn", base_channels=6)

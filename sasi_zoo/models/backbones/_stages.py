@@ -1,5 +1,6 @@
-"""Pieces shared by the ST-GCN family: the block plan (ST-GCN, 2s-AGCN, Shift-GCN, CTR-GCN), the data BN
-over ``M*V*C`` (2s-AGCN, Shift-GCN, CTR-GCN, DeGCN, MixFormer, BlockGCN), the ``V*C`` one shared by the
+"""Pieces shared by the ST-GCN family: the block plan (ST-GCN, 2s-AGCN, Shift-GCN, CTR-GCN), the
+``relu(tcn(gcn(x)) + residual(x))`` block and the data-BN + blocks + pooled-head trunk (2s-AGCN, Shift-GCN,
+CTR-GCN), the data BN over ``M*V*C`` (also DeGCN, MixFormer, BlockGCN), the ``V*C`` one shared by the
 persons (ST-GCN, ProtoGCN) and the graph check.
 
 The four stack ten blocks ``3 -> 64 (no residual), 64 x3, 64 -> 128 (stride 2), 128 x2, 128 -> 256
@@ -9,10 +10,14 @@ every later stage doubles the width and halves the frames. Smaller plans build t
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+import math
+from collections.abc import Callable, Sequence
 from typing import NamedTuple
 
 from torch import Tensor, nn
+
+from sasi_zoo.models.backbones.base import SkeletonBackbone, bn_init, check_input
+from sasi_zoo.models.graph import get_layout
 
 OFFICIAL_STAGE_BLOCKS: tuple[int, ...] = (4, 3, 3)
 
@@ -62,3 +67,59 @@ def shared_data_bn(x: Tensor, bn: nn.BatchNorm1d) -> Tensor:
 def check_graph(num_joints: int, layout_joints: int, graph: str) -> None:
     if layout_joints != num_joints:
         raise ValueError(f"graph {graph!r} has {layout_joints} joints but num_joints={num_joints}")
+
+
+class GCNTCNBlock(nn.Module):
+    """The family's block: ``relu(tcn(gcn(x)) + residual(x))``, with no residual when ``residual`` is None."""
+
+    def __init__(self, gcn: nn.Module, tcn: nn.Module, residual: nn.Module | None) -> None:
+        super().__init__()
+        self.gcn = gcn
+        self.tcn = tcn
+        self.residual = residual
+        self.relu = nn.ReLU(inplace=True)
+
+    def forward(self, x: Tensor) -> Tensor:
+        y = self.tcn(self.gcn(x))
+        if self.residual is not None:
+            y = y + self.residual(x)
+        return self.relu(y)
+
+
+class StagedBackbone(SkeletonBackbone):
+    """Data BN over ``(M, V, C)``, one block per ``block_plan`` entry (``make_block(spec)``), mean-pool
+    head with the classifier drawn from ``N(0, 2 / num_classes)``: the trunk of 2s-AGCN, Shift-GCN and
+    CTR-GCN, which differ only in their blocks."""
+
+    def __init__(
+        self,
+        make_block: Callable[[BlockSpec], nn.Module],
+        num_classes: int,
+        in_channels: int,
+        num_joints: int,
+        num_persons: int,
+        graph: str,
+        base_channels: int,
+        stage_blocks: Sequence[int],
+        drop_out: float,
+    ) -> None:
+        super().__init__()
+        check_graph(num_joints, get_layout(graph).num_joints, graph)
+        self.num_classes = num_classes
+        self.in_channels = in_channels
+        self.num_joints = num_joints
+        self.num_persons = num_persons
+        self.data_bn = nn.BatchNorm1d(num_persons * num_joints * in_channels)
+        bn_init(self.data_bn, 1)
+        plan = block_plan(in_channels, base_channels, stage_blocks)
+        self.blocks = nn.Sequential(*(make_block(spec) for spec in plan))
+        self.feature_dim = plan[-1].out_channels
+        self.drop_out = nn.Dropout(drop_out) if drop_out else nn.Identity()
+        self.fc = nn.Linear(self.feature_dim, num_classes)
+        nn.init.normal_(self.fc.weight, 0, math.sqrt(2.0 / num_classes))
+
+    def forward_features(self, x: Tensor) -> Tensor:
+        check_input(x, self.in_channels, self.num_joints)
+        n, m = x.shape[0], x.shape[-1]
+        x = self.blocks(person_data_bn(x, self.data_bn))
+        return x.reshape(n, m, *x.shape[1:])

@@ -42,14 +42,11 @@ from torch import Tensor, nn
 
 from sasi_zoo.models.backbones._stages import (
     OFFICIAL_STAGE_BLOCKS,
-    block_plan,
-    check_graph,
-    person_data_bn,
+    GCNTCNBlock,
+    StagedBackbone,
 )
 from sasi_zoo.models.backbones.base import (
-    SkeletonBackbone,
     bn_init,
-    check_input,
     conv_init,
     residual_branch,
 )
@@ -122,26 +119,20 @@ class AdaptiveGCN(nn.Module):
         return self.relu(self.bn(y) + self.down(x))
 
 
-class AGCNBlock(nn.Module):
+class AGCNBlock(GCNTCNBlock):
     """``TCN_GCN_unit``: ``ReLU(unit_tcn(unit_gcn(x)) + residual(x))``."""
 
     def __init__(
         self, in_channels: int, out_channels: int, adjacency: Tensor, stride: int, residual: bool
     ) -> None:
-        super().__init__()
-        self.gcn = AdaptiveGCN(in_channels, out_channels, adjacency)
-        self.tcn = unit_tcn(out_channels, out_channels, stride=stride)
-        self.residual = residual_branch(in_channels, out_channels, stride, residual)
-        self.relu = nn.ReLU(inplace=True)
-
-    def forward(self, x: Tensor) -> Tensor:
-        y = self.tcn(self.gcn(x))
-        if self.residual is not None:
-            y = y + self.residual(x)
-        return self.relu(y)
+        super().__init__(
+            AdaptiveGCN(in_channels, out_channels, adjacency),
+            unit_tcn(out_channels, out_channels, stride=stride),
+            residual_branch(in_channels, out_channels, stride, residual),
+        )
 
 
-class AGCN2s(SkeletonBackbone):
+class AGCN2s(StagedBackbone):
     """2s-AGCN (one stream): data BN over (M, V, C), ten adaptive-graph blocks, mean-pool head."""
 
     def __init__(
@@ -155,31 +146,18 @@ class AGCN2s(SkeletonBackbone):
         stage_blocks: Sequence[int] = OFFICIAL_STAGE_BLOCKS,
         drop_out: float = 0.0,
     ) -> None:
-        super().__init__()
-        layout = get_layout(graph)
-        check_graph(num_joints, layout.num_joints, graph)
-        self.num_classes = num_classes
-        self.in_channels = in_channels
-        self.num_joints = num_joints
-        self.num_persons = num_persons
-        adjacency = torch.from_numpy(spatial_graph(layout))
-
-        self.data_bn = nn.BatchNorm1d(num_persons * num_joints * in_channels)
-        bn_init(self.data_bn, 1)
-        plan = block_plan(in_channels, base_channels, stage_blocks)
-        self.blocks = nn.Sequential(
-            *(AGCNBlock(s.in_channels, s.out_channels, adjacency, s.stride, s.residual) for s in plan)
+        adjacency = torch.from_numpy(spatial_graph(get_layout(graph)))
+        super().__init__(
+            lambda s: AGCNBlock(s.in_channels, s.out_channels, adjacency, s.stride, s.residual),
+            num_classes,
+            in_channels,
+            num_joints,
+            num_persons,
+            graph,
+            base_channels,
+            stage_blocks,
+            drop_out,
         )
-        self.feature_dim = plan[-1].out_channels
-        self.drop_out = nn.Dropout(drop_out) if drop_out else nn.Identity()
-        self.fc = nn.Linear(self.feature_dim, num_classes)
-        nn.init.normal_(self.fc.weight, 0, math.sqrt(2.0 / num_classes))
-
-    def forward_features(self, x: Tensor) -> Tensor:
-        check_input(x, self.in_channels, self.num_joints)
-        n, m = x.shape[0], x.shape[-1]
-        x = self.blocks(person_data_bn(x, self.data_bn))
-        return x.reshape(n, m, *x.shape[1:])
 
 
 @register_model(tiny={"base_channels": 8, "stage_blocks": [1, 1, 1]})

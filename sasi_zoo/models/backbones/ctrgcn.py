@@ -25,7 +25,6 @@ Deviations, all off the official path unless the corresponding option is changed
 
 from __future__ import annotations
 
-import math
 from collections.abc import Sequence
 
 import torch
@@ -33,14 +32,12 @@ from torch import Tensor, nn
 
 from sasi_zoo.models.backbones._stages import (
     OFFICIAL_STAGE_BLOCKS,
-    block_plan,
-    check_graph,
-    person_data_bn,
+    BlockSpec,
+    GCNTCNBlock,
+    StagedBackbone,
 )
 from sasi_zoo.models.backbones.base import (
-    SkeletonBackbone,
     bn_init,
-    check_input,
     conv_bn,
     conv_init,
     residual_branch,
@@ -136,7 +133,7 @@ class MultiScaleTCN(nn.Module):
         return torch.cat([branch(x) for branch in self.branches], dim=1)
 
 
-class TCNGCNBlock(nn.Module):
+class TCNGCNBlock(GCNTCNBlock):
     """``ReLU(MS-TCN(UnitGCN(x)) + residual(x))``; the residual is none, identity or a strided 1x1 conv
     + BN."""
 
@@ -149,21 +146,15 @@ class TCNGCNBlock(nn.Module):
         stride: int = 1,
         residual: bool = True,
     ) -> None:
-        super().__init__()
-        self.gcn = UnitGCN(in_channels, out_channels, adjacency, rel_channels)
-        self.tcn = MultiScaleTCN(out_channels, stride=stride)
-        self.relu = nn.ReLU(inplace=True)
-        self.residual = residual_branch(in_channels, out_channels, stride, residual)
-
-    def forward(self, x: Tensor) -> Tensor:
-        y = self.tcn(self.gcn(x))
-        if self.residual is not None:
-            y = y + self.residual(x)
-        return self.relu(y)
+        super().__init__(
+            UnitGCN(in_channels, out_channels, adjacency, rel_channels),
+            MultiScaleTCN(out_channels, stride=stride),
+            residual_branch(in_channels, out_channels, stride, residual),
+        )
 
 
-class CTRGCN(SkeletonBackbone):
-    """CTR-GCN backbone: data BN over (M, V, C), stages of ``TCNGCNBlock`` s, mean-pool head."""
+class CTRGCN(StagedBackbone):
+    """CTR-GCN backbone: data BN over (M, V, C), stages of ``TCNGCNBlock`` s, mean-pool head (zero bias)."""
 
     def __init__(
         self,
@@ -176,44 +167,24 @@ class CTRGCN(SkeletonBackbone):
         stage_blocks: Sequence[int] = OFFICIAL_STAGE_BLOCKS,
         drop_out: float = 0.0,
     ) -> None:
-        super().__init__()
-        layout = get_layout(graph)
-        check_graph(num_joints, layout.num_joints, graph)
-        self.num_classes = num_classes
-        self.in_channels = in_channels
-        self.num_joints = num_joints
-        self.num_persons = num_persons
-        adjacency = torch.from_numpy(spatial_graph(layout))
+        adjacency = torch.from_numpy(spatial_graph(get_layout(graph)))
 
-        self.data_bn = nn.BatchNorm1d(num_persons * in_channels * num_joints)
-        bn_init(self.data_bn, 1)
-        plan = block_plan(in_channels, base_channels, stage_blocks)
-        self.blocks = nn.Sequential(
-            *(
-                TCNGCNBlock(
-                    s.in_channels,
-                    s.out_channels,
-                    adjacency,
-                    max(1, s.in_channels // 8) if s.residual else 8,  # the input block: rel = 8
-                    stride=s.stride,
-                    residual=s.residual,
-                )
-                for s in plan
-            )
+        def make_block(s: BlockSpec) -> TCNGCNBlock:
+            rel = max(1, s.in_channels // 8) if s.residual else 8  # the input block: rel = 8
+            return TCNGCNBlock(s.in_channels, s.out_channels, adjacency, rel, s.stride, s.residual)
+
+        super().__init__(
+            make_block,
+            num_classes,
+            in_channels,
+            num_joints,
+            num_persons,
+            graph,
+            base_channels,
+            stage_blocks,
+            drop_out,
         )
-        self.feature_dim = plan[-1].out_channels
-        self.drop_out = nn.Dropout(drop_out) if drop_out else nn.Identity()
-        self.fc = nn.Linear(self.feature_dim, num_classes)
-        nn.init.normal_(self.fc.weight, 0, math.sqrt(2.0 / num_classes))
         nn.init.zeros_(self.fc.bias)
-
-    def forward_features(self, x: Tensor) -> Tensor:
-        check_input(x, self.in_channels, self.num_joints)
-        n, m = x.shape[0], x.shape[-1]
-        if m != self.num_persons:
-            raise ValueError(f"CTR-GCN was built for num_persons={self.num_persons}, got M={m}")
-        x = self.blocks(person_data_bn(x, self.data_bn))
-        return x.reshape(n, m, *x.shape[1:])
 
 
 @register_model(tiny={"base_channels": 8, "stage_blocks": [1, 1, 1]})

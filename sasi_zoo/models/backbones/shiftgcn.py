@@ -54,18 +54,14 @@ from torch import Tensor, nn
 
 from sasi_zoo.models.backbones._stages import (
     OFFICIAL_STAGE_BLOCKS,
-    block_plan,
-    check_graph,
-    person_data_bn,
+    GCNTCNBlock,
+    StagedBackbone,
 )
 from sasi_zoo.models.backbones.base import (
-    SkeletonBackbone,
     bn_init,
-    check_input,
     conv_bn,
     residual_branch,
 )
-from sasi_zoo.models.graph import get_layout
 from sasi_zoo.models.registry import register_model
 
 
@@ -174,26 +170,20 @@ class ShiftTCN(nn.Module):
         return self.bn2(self.shift_out(x))
 
 
-class ShiftBlock(nn.Module):
+class ShiftBlock(GCNTCNBlock):
     """``ReLU(ShiftTCN(ShiftGCN(x)) + residual(x))``."""
 
     def __init__(
         self, in_channels: int, out_channels: int, num_joints: int, stride: int, residual: bool
     ) -> None:
-        super().__init__()
-        self.gcn = ShiftGCN(in_channels, out_channels, num_joints)
-        self.tcn = ShiftTCN(out_channels, stride=stride)
-        self.residual = residual_branch(in_channels, out_channels, stride, residual)
-        self.relu = nn.ReLU(inplace=True)
-
-    def forward(self, x: Tensor) -> Tensor:
-        y = self.tcn(self.gcn(x))
-        if self.residual is not None:
-            y = y + self.residual(x)
-        return self.relu(y)
+        super().__init__(
+            ShiftGCN(in_channels, out_channels, num_joints),
+            ShiftTCN(out_channels, stride=stride),
+            residual_branch(in_channels, out_channels, stride, residual),
+        )
 
 
-class ShiftGCNNet(SkeletonBackbone):
+class ShiftGCNNet(StagedBackbone):
     """Shift-GCN backbone: data BN over (M, V, C), ten shift blocks, mean-pool head."""
 
     def __init__(
@@ -207,28 +197,17 @@ class ShiftGCNNet(SkeletonBackbone):
         stage_blocks: Sequence[int] = OFFICIAL_STAGE_BLOCKS,
         drop_out: float = 0.0,
     ) -> None:
-        super().__init__()
-        check_graph(num_joints, get_layout(graph).num_joints, graph)
-        self.num_classes = num_classes
-        self.in_channels = in_channels
-        self.num_joints = num_joints
-        self.num_persons = num_persons
-        self.data_bn = nn.BatchNorm1d(num_persons * num_joints * in_channels)
-        bn_init(self.data_bn, 1)
-        plan = block_plan(in_channels, base_channels, stage_blocks)
-        self.blocks = nn.Sequential(
-            *(ShiftBlock(s.in_channels, s.out_channels, num_joints, s.stride, s.residual) for s in plan)
+        super().__init__(
+            lambda s: ShiftBlock(s.in_channels, s.out_channels, num_joints, s.stride, s.residual),
+            num_classes,
+            in_channels,
+            num_joints,
+            num_persons,
+            graph,
+            base_channels,
+            stage_blocks,
+            drop_out,
         )
-        self.feature_dim = plan[-1].out_channels
-        self.drop_out = nn.Dropout(drop_out) if drop_out else nn.Identity()
-        self.fc = nn.Linear(self.feature_dim, num_classes)
-        nn.init.normal_(self.fc.weight, 0, math.sqrt(2.0 / num_classes))
-
-    def forward_features(self, x: Tensor) -> Tensor:
-        check_input(x, self.in_channels, self.num_joints)
-        n, m = x.shape[0], x.shape[-1]
-        x = self.blocks(person_data_bn(x, self.data_bn))
-        return x.reshape(n, m, *x.shape[1:])
 
     def weight_decay_groups(self, weight_decay: float = 1e-4) -> list[dict]:
         """Upstream's hard-coded decay: 1e-3 on ``Linear_weight``, 0 on ``Feature_Mask``, else
