@@ -10,7 +10,7 @@ import pytest
 import torch
 from torch.utils.data import DataLoader
 
-from sasi_zoo.data.batch import IGNORE_INDEX, NONE_INDEX
+from sasi_zoo.core.batch import IGNORE_INDEX, NONE_INDEX
 from sasi_zoo.models import create_model, tiny_config
 from sasi_zoo.models.segmenters.fact import FACT
 from sasi_zoo.models.segmenters.fact_blocks import BlockOut, frame_segments

@@ -24,7 +24,7 @@ from __future__ import annotations
 import pytest
 import torch
 
-from sasi_zoo.data.batch import IGNORE_INDEX
+from sasi_zoo.core.batch import IGNORE_INDEX
 from sasi_zoo.metrics import ClassBalancedAccuracy, recognition_metrics
 
 LOGITS = torch.tensor(

@@ -86,7 +86,7 @@ def test_ratio_tags() -> None:
 
 
 def test_random_observation_cut_zeroes_only_the_unobserved_tail() -> None:
-    from sasi_zoo.data.batch import IGNORE_INDEX
+    from sasi_zoo.core.batch import IGNORE_INDEX
     from sasi_zoo.tasks.recognition import random_observation_cut
 
     torch.manual_seed(0)

@@ -5,7 +5,7 @@ from __future__ import annotations
 import pytest
 import torch
 
-from sasi_zoo.data.batch import IGNORE_INDEX
+from sasi_zoo.core.batch import IGNORE_INDEX
 from sasi_zoo.tasks.subaction_sources import GroundTruthSource, corrupt_sequence, inject_errors
 
 K = 1001  # "none" + 1000 classes: a random wrong class almost never equals a true one by chance

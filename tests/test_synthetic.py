@@ -8,13 +8,13 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from sasi_zoo.core.skeleton import NTU25, NTU25_JOINT_NAMES
 from sasi_zoo.data.synthetic import ACTIONS, PRIMITIVES, RELEASE_DIR, write_synthetic_babel
 from sasi_zoo.data.synthetic.compose import FPS_CHOICES, Plan, Style, check_chain, render
 from sasi_zoo.data.synthetic.grammar import CLASS_WEIGHTS, RANK_ORDER, expand_action
 from sasi_zoo.data.synthetic.labels import SEQ_LABELS, SUB_LABELS, TRANSITION, process_label
 from sasi_zoo.data.synthetic.primitives import POSTURES, Ctx
 from sasi_zoo.data.synthetic.skeleton import DOF, NUM_DOFS, Body, forward_kinematics, sample_body
-from sasi_zoo.models.graph import NTU25, NTU25_JOINT_NAMES
 
 N = 48
 DENSE = ("train", "val", "test")

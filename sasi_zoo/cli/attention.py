@@ -23,7 +23,7 @@ import torch
 import yaml
 from torch import Tensor
 
-from sasi_zoo.data.batch import IGNORE_INDEX, NONE_INDEX
+from sasi_zoo.core.batch import IGNORE_INDEX, NONE_INDEX
 
 
 def parse_args(argv: list[str]) -> argparse.Namespace:

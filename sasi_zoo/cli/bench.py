@@ -8,14 +8,13 @@ noise hits all of them alike; the table reports the median latency and its ratio
 from __future__ import annotations
 
 import argparse
-import json
-import os
 import statistics
 import time
 from pathlib import Path
 
 import torch
 
+from sasi_zoo.core.io import atomic_write_json
 from sasi_zoo.models.backbones.base import count_parameters
 from sasi_zoo.models.registry import create_model, list_models
 
@@ -87,9 +86,7 @@ def main(argv: list[str]) -> int:
             "reference": ref,
             "models": rows,
         }
-        tmp = args.out.with_suffix(args.out.suffix + ".tmp")
-        tmp.write_text(json.dumps(payload, indent=2))
-        os.replace(tmp, args.out)
+        atomic_write_json(args.out, payload)
     return 0
 
 

@@ -1,7 +1,7 @@
 """Data: BABEL reader, motion loading, label cleansing and the shared ``BabelDataModule``.
 
-Names are imported lazily (PEP 562), so that ``import sasi_zoo.data.batch`` from a model file does not pull
-in Lightning; the synthetic benchmark (``sasi_zoo.data.synthetic``) is only imported where it is used.
+Names are imported lazily (PEP 562), so that importing the package does not pull in Lightning; the
+synthetic benchmark (``sasi_zoo.data.synthetic``) is only imported where it is used.
 """
 
 from __future__ import annotations
@@ -9,7 +9,7 @@ from __future__ import annotations
 import importlib
 from typing import Any
 
-from sasi_zoo.data.batch import BATCH_KEYS, IGNORE_INDEX, NONE_INDEX, NONE_TEXT, Batch
+from sasi_zoo.core.batch import BATCH_KEYS, IGNORE_INDEX, NONE_INDEX, NONE_TEXT, Batch
 
 _LAZY = {
     "BabelLabel": "babel",

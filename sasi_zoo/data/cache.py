@@ -2,7 +2,7 @@
 
 Layout: ``<cache_dir>/<key>/{samples.npz, label_maps.json, meta.json}``; ``meta.json`` is written last,
 so a folder without it is an interrupted write and is rebuilt. Every file is written to a temporary file
-in the same folder and moved into place with :func:`os.replace` (atomic on POSIX and Windows), so
+in the same folder and moved into place (:mod:`sasi_zoo.core.io`), so
 concurrent readers (DDP ranks, dataloader workers) never see half a file.
 """
 
@@ -10,12 +10,8 @@ from __future__ import annotations
 
 import hashlib
 import json
-import os
-import tempfile
 from pathlib import Path
 from typing import Any
-
-import numpy as np
 
 CACHE_VERSION = 1
 
@@ -33,30 +29,6 @@ def cache_key(config: dict[str, Any]) -> str:
     """A short stable hash of a JSON-able configuration (sorted keys) and the cache version."""
     blob = json.dumps({"version": CACHE_VERSION, **config}, sort_keys=True, default=str)
     return hashlib.sha256(blob.encode()).hexdigest()[:16]
-
-
-def _atomic(path: Path, write) -> None:
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
-    try:
-        with os.fdopen(fd, "wb") as f:
-            write(f)
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
-
-
-def atomic_write_bytes(path: Path, data: bytes) -> None:
-    _atomic(Path(path), lambda f: f.write(data))
-
-
-def atomic_write_json(path: Path, obj: Any) -> None:
-    atomic_write_bytes(path, json.dumps(obj, indent=2, sort_keys=False).encode())
-
-
-def atomic_save_npz(path: Path, **arrays: np.ndarray) -> None:
-    _atomic(Path(path), lambda f: np.savez(f, **arrays))
 
 
 def read_json(path: Path) -> Any:

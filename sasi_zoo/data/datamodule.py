@@ -14,21 +14,23 @@ from __future__ import annotations
 from collections.abc import Sequence
 from functools import cached_property
 from pathlib import Path
+from typing import Any
 
 import lightning as L
 import numpy as np
 from torch.utils.data import DataLoader
 
+from sasi_zoo.core.skeleton import NTU25_JOINT_NAMES, NUM_JOINTS
 from sasi_zoo.data.dataset import BabelDataset
 from sasi_zoo.data.labels import LABEL_LEVELS
-from sasi_zoo.data.motion import NUM_JOINTS
-from sasi_zoo.data.prepare import RELEASE_DIR, SPLIT_CODES, PrepareConfig, Prepared, prepare
+from sasi_zoo.data.motion import TARGET_FPS
+from sasi_zoo.data.prepare import CENTER_JOINT, RELEASE_DIR, SPLIT_CODES, PrepareConfig, Prepared, prepare
 from sasi_zoo.data.samples import OR_POLICIES, observed_length
 from sasi_zoo.data.transforms import RandomRotation
 
 
 class BabelDataModule(L.LightningDataModule):
-    """Batches in the format of :mod:`sasi_zoo.data.batch` from a BABEL-format folder (see ``docs/data.md``).
+    """Batches in the format of :mod:`sasi_zoo.core.batch` from a BABEL-format folder (see ``docs/data.md``).
 
     Args:
         root: folder with ``babel_v1.0_release/{train,val,test}.json`` and ``motion/``.
@@ -184,6 +186,34 @@ class BabelDataModule(L.LightningDataModule):
     @property
     def test_ratios(self) -> list[float]:
         return list(self._test_ratios)
+
+    @property
+    def preprocessing(self) -> dict[str, Any]:
+        """How this data turns a recording into a model input, and which data it is: stored with every
+        checkpoint and artifact so that a model sees a user's file exactly as it saw its training data."""
+        cfg = self.config
+        return {
+            "layout": "ntu25",
+            "joint_names": list(NTU25_JOINT_NAMES),
+            "fps": TARGET_FPS,
+            "num_frames": self.num_frames,
+            "use_timestamp": self.use_timestamp,
+            "centering": {"joint": CENTER_JOINT, "frame": "first"},
+            "or_policy": self.or_policy,
+            "label_cleansing": {
+                "label_level": cfg.label_level,
+                "num_classes": cfg.num_classes,
+                "min_count": cfg.min_count,
+                "merge_threshold": cfg.merge_threshold,
+                "text_model": cfg.text_model,
+                "max_sub_actions": self.max_sub_actions,
+            },
+            "dataset": {
+                "name": Path(cfg.root).name,
+                "fingerprint": self.prepared.cache_path.name if self.prepared.cache_path else None,
+                "num_sequences": int(len(self.prepared.arrays["y"])),
+            },
+        }
 
     # -- datasets and loaders ------------------------------------------------------------------------
     def dataset(self, split: str, ratio: float, train: bool = False) -> BabelDataset:

@@ -6,13 +6,13 @@ import numpy as np
 import torch
 from torch.utils.data import Dataset
 
-from sasi_zoo.data.batch import NONE_INDEX
+from sasi_zoo.core.batch import NONE_INDEX
 from sasi_zoo.data.samples import cut_sample
 from sasi_zoo.data.transforms import Transform, to_model_layout
 
 
 class BabelDataset(Dataset):
-    """Samples ``indices`` of the prepared ``arrays`` at OR ``ratio``; items follow ``sasi_zoo.data.batch``.
+    """Samples ``indices`` of the prepared ``arrays`` at OR ``ratio``; items follow ``sasi_zoo.core.batch``.
 
     ``transform`` acts on the observed ``(T, V, 3)`` joints (e.g. random rotation) before the timestamp
     channel is appended; the default collate stacks items into the batch dict.

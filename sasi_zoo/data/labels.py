@@ -114,7 +114,7 @@ def encode_texts(texts: Sequence[str], model: str = DEFAULT_TEXT_MODEL, batch_si
 
 def cached_embeddings(texts: Sequence[str], model: str, cache_file: Path | None) -> np.ndarray:
     """:func:`encode_texts` with a per-text cache (``.npz`` of texts and vectors) reused across runs."""
-    from sasi_zoo.data.cache import atomic_save_npz
+    from sasi_zoo.core.io import atomic_save_npz
 
     known: dict[str, np.ndarray] = {}
     if cache_file is not None and cache_file.is_file():

@@ -29,11 +29,11 @@ from pathlib import Path
 
 import numpy as np
 
+from sasi_zoo.core.skeleton import NUM_JOINTS
 from sasi_zoo.data.problems import BabelDataError
 
 SMPLH_MODEL_ENV = "SASI_ZOO_SMPLH_MODEL"
 TARGET_FPS = 30
-NUM_JOINTS = 25
 # SMPL-H output joints taken by BABEL for the NTU-25 layout (63, 64, 68, 69 are smplx vertex joints).
 SMPLH_TO_NTU25: tuple[int, ...] = (
     0, 3, 12, 15, 16, 18, 20, 22, 17, 19, 21, 37, 1, 4, 7, 10, 2, 5, 8, 11, 9, 63, 64, 68, 69,

@@ -22,15 +22,10 @@ from typing import Any
 
 import numpy as np
 
+from sasi_zoo.core.batch import IGNORE_INDEX, NONE_TEXT
+from sasi_zoo.core.io import atomic_save_npz, atomic_write_json
 from sasi_zoo.data.babel import BabelSequence, read_babel
-from sasi_zoo.data.batch import IGNORE_INDEX, NONE_TEXT
-from sasi_zoo.data.cache import (
-    atomic_save_npz,
-    atomic_write_json,
-    cache_key,
-    file_fingerprint,
-    read_json,
-)
+from sasi_zoo.data.cache import cache_key, file_fingerprint, read_json
 from sasi_zoo.data.labels import (
     TRANSITION,
     cached_embeddings,

@@ -29,8 +29,8 @@ import math
 
 import numpy as np
 
+from sasi_zoo.core.batch import IGNORE_INDEX, NONE_INDEX
 from sasi_zoo.data.babel import SOURCE_FPS
-from sasi_zoo.data.batch import IGNORE_INDEX, NONE_INDEX
 
 OR_POLICIES = ("pad", "resample")
 _EPS = 1e-6

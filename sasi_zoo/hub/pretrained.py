@@ -9,16 +9,15 @@ written by ``python -m sasi_zoo fit``, or a Hub repository id (``user/name``, op
 from __future__ import annotations
 
 import json
-import os
-import tempfile
 from pathlib import Path
 from typing import Any
 
 import torch
-from safetensors.torch import load_file, save_file
+from safetensors.torch import load_file, save
 from torch import nn
 
 from sasi_zoo import __version__
+from sasi_zoo.core.io import atomic_write_bytes, atomic_write_json, atomic_write_text
 from sasi_zoo.models.registry import create_model, list_models
 
 CONFIG_NAME = "config.json"
@@ -43,11 +42,11 @@ def save_pretrained(
         "library_name": "sasi_zoo",
         "sasi_zoo_version": __version__,
     }
-    _atomic_write(folder / CONFIG_NAME, lambda p: p.write_text(json.dumps(config, indent=2)))
+    atomic_write_json(folder / CONFIG_NAME, config)
     state = {k: v.detach().contiguous().cpu() for k, v in model.state_dict().items()}
-    _atomic_write(folder / WEIGHTS_NAME, lambda p: save_file(state, str(p)))
+    atomic_write_bytes(folder / WEIGHTS_NAME, save(state))
     if model_card is not None:
-        _atomic_write(folder / "README.md", lambda p: p.write_text(model_card))
+        atomic_write_text(folder / "README.md", model_card)
     return folder
 
 
@@ -132,14 +131,3 @@ def _download(repo: str) -> Path:
             f"{repo!r} is neither a local folder nor a cached Hub repository, and the Hub cannot be reached "
             "(HF_HUB_OFFLINE is set or there is no network). Download the folder elsewhere and pass its path."
         ) from err
-
-
-def _atomic_write(target: Path, write: Any) -> None:
-    fd, tmp = tempfile.mkstemp(dir=target.parent, prefix=f".{target.name}.")
-    os.close(fd)
-    try:
-        write(Path(tmp))
-        os.replace(tmp, target)
-    finally:
-        if os.path.exists(tmp):
-            os.unlink(tmp)

@@ -17,7 +17,7 @@ from torch import Tensor
 from torchmetrics import Metric, MetricCollection
 from torchmetrics.classification import MulticlassAccuracy
 
-from sasi_zoo.data.batch import IGNORE_INDEX
+from sasi_zoo.core.batch import IGNORE_INDEX
 
 
 class ClassBalancedAccuracy(Metric):

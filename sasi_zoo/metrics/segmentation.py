@@ -39,7 +39,7 @@ import torch
 from torch import Tensor
 from torchmetrics import Metric
 
-from sasi_zoo.data.batch import IGNORE_INDEX, NONE_INDEX
+from sasi_zoo.core.batch import IGNORE_INDEX, NONE_INDEX
 
 Labels = Sequence[int] | np.ndarray | Tensor
 Segment = tuple[int, int, int]  # (label, start, end) with an exclusive end

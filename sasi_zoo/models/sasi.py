@@ -39,7 +39,7 @@ import torch
 import torch.nn.functional as F
 from torch import Tensor, nn
 
-from sasi_zoo.data.batch import NONE_INDEX
+from sasi_zoo.core.batch import NONE_INDEX
 from sasi_zoo.models.fusion.mlp import masked_mean
 from sasi_zoo.models.fusion.simple import build_fusion
 from sasi_zoo.models.registry import create_model, register_model

@@ -17,9 +17,6 @@ DataModule's ``num_classes`` and ``in_channels``; everything the task adds is tr
 
 from __future__ import annotations
 
-import json
-import os
-import tempfile
 from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
@@ -29,7 +26,8 @@ import torch
 from lightning.pytorch.utilities import rank_zero_info
 from torch import Tensor, nn
 
-from sasi_zoo.data.batch import IGNORE_INDEX
+from sasi_zoo.core.batch import IGNORE_INDEX
+from sasi_zoo.core.io import atomic_write_json
 from sasi_zoo.metrics import recognition_metrics
 from sasi_zoo.models.backbones.base import count_parameters
 from sasi_zoo.models.registry import create_model
@@ -60,7 +58,7 @@ def write_test_results(
         "test_ratios": {tag: task._test_ratio_of[tag] for tag in results},
         "metrics": results,
     }
-    path = write_json_atomic(log_dir / RESULTS_FILENAME, payload)
+    path = atomic_write_json(log_dir / RESULTS_FILENAME, payload)
     rank_zero_info(summary + f"\nresults written to {path}")
     return path
 
@@ -273,18 +271,3 @@ def format_results(results: dict[str, dict[str, float]]) -> str:
             f"{v['num_samples']:>9d}"
         )
     return "\n".join(lines)
-
-
-def write_json_atomic(path: Path, payload: dict[str, Any]) -> Path:
-    """Write ``payload`` as JSON through a temporary file in the same folder, then rename it into place."""
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
-    try:
-        with os.fdopen(fd, "w") as f:
-            json.dump(payload, f, indent=2, sort_keys=False)
-            f.write("\n")
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
-    return path

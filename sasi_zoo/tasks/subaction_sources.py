@@ -32,7 +32,8 @@ from pathlib import Path
 import torch
 from torch import Tensor, nn
 
-from sasi_zoo.data.batch import IGNORE_INDEX, NONE_INDEX
+from sasi_zoo.core.batch import NONE_INDEX
+from sasi_zoo.models.sasi_pipeline import segment_prefix
 
 SEED_STRIDE = 1_000_003
 SEGMENTER_HELP = (
@@ -144,8 +145,7 @@ class SegmenterSource(nn.Module):
     """The frozen segmenter's predicted sub-actions on the observed prefix of every sample.
 
     When the segmenter was trained on another frame count than the SASI data (``num_frames``, by default
-    read from the segmenter run's ``config.yaml``), the input is resampled to it (nearest frame, as the
-    data's own interpolation) and the frame labels are mapped back; the sub-action order is unchanged.
+    read from the segmenter run's ``config.yaml``), the input is resampled to it (``segment_prefix``).
     """
 
     def __init__(self, checkpoint: str | None, num_sub_actions: int, num_frames: int | None = None) -> None:
@@ -165,23 +165,5 @@ class SegmenterSource(nn.Module):
         self.segmenter.requires_grad_(False)
         self.segmenter.eval()
 
-    @torch.no_grad()
     def forward(self, batch: dict[str, Tensor]) -> dict[str, Tensor]:
-        x, valid_len = batch["x"], batch["valid_len"]
-        t, ts = x.shape[2], self.num_frames
-        if not ts or ts == t:
-            out = self.segmenter.predict_sub_actions(x, valid_len)
-            frame_labels = out["frame_labels"]
-        else:
-            idx = torch.arange(ts, device=x.device) * t // ts
-            seg_len = ((valid_len * ts + t - 1) // t).clamp(1, ts)
-            out = self.segmenter.predict_sub_actions(x[:, :, idx], seg_len)
-            back = torch.arange(t, device=x.device) * ts // t
-            frame_labels = out["frame_labels"][:, back]
-            observed = torch.arange(t, device=x.device) < valid_len[:, None]
-            frame_labels = frame_labels.masked_fill(~observed, IGNORE_INDEX)
-        return {
-            "sub_labels": out["sub_labels"],
-            "sub_mask": out["sub_mask"].bool(),
-            "frame_labels": frame_labels,
-        }
+        return segment_prefix(self.segmenter, batch["x"], batch["valid_len"], self.num_frames)

@@ -19,9 +19,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from sasi_zoo.models.graph import NTU25_JOINT_NAMES
+from sasi_zoo.core.skeleton import NTU25_JOINT_NAMES, NUM_JOINTS
 
-NUM_JOINTS = 25
 J = {name: i for i, name in enumerate(NTU25_JOINT_NAMES)}
 
 # FK parent of every joint (root = spine_base is its own parent), topologically ordered below.

@@ -26,7 +26,7 @@ from typing import Any
 
 import numpy as np
 
-from sasi_zoo.data.cache import atomic_save_npz, atomic_write_bytes
+from sasi_zoo.core.io import atomic_save_npz, atomic_write_bytes
 from sasi_zoo.data.synthetic.compose import Plan, Style, make_plan, render
 from sasi_zoo.data.synthetic.grammar import ACTIONS, CLASS_WEIGHTS, expand_action
 from sasi_zoo.data.synthetic.labels import SEQ_LABELS, SUB_LABELS, TRANSITION, process_label, sample_raw

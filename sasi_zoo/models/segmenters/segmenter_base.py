@@ -12,7 +12,7 @@ from __future__ import annotations
 import torch
 from torch import Tensor, nn
 
-from sasi_zoo.data.batch import IGNORE_INDEX, NONE_INDEX
+from sasi_zoo.core.batch import IGNORE_INDEX, NONE_INDEX
 from sasi_zoo.models.backbones.base import check_input
 from sasi_zoo.models.segmenters.skeleton_encoder import SkeletonFrameEncoder
 
