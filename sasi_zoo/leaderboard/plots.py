@@ -1,0 +1,165 @@
+"""Plots of the leaderboard (matplotlib, Agg): top-1 against OR, the Table III curve, Table IV/V bars and
+the validation learning curves of the Table I runs trained on 100 %."""
+
+from __future__ import annotations
+
+import csv
+from pathlib import Path
+from typing import Any
+
+from sasi_zoo.leaderboard.report import FUSION_NAMES, NAMES, TABLE5_NAMES, Table, paper_results
+from sasi_zoo.leaderboard.runner import Runner, newest
+from sasi_zoo.leaderboard.suites import SEGACC, TABLE1_MODELS, Run
+
+X = [25, 50, 75, 100]
+
+
+def _pyplot():
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    return plt
+
+
+def _save(fig: Any, path: Path) -> Path:
+    from sasi_zoo.core.io import atomic_write
+
+    fig.tight_layout()
+    atomic_write(path, lambda f: fig.savefig(f, format="png", dpi=110))
+    _pyplot().close(fig)
+    return path
+
+
+def _series(cells: list[dict[str, Any]]) -> tuple[list[int], list[float], list[float]]:
+    xs, ys, es = [], [], []
+    for x, cell in zip(X, cells):
+        if cell["mean"] is not None:
+            xs.append(x)
+            ys.append(cell["mean"])
+            es.append(cell["sd"] or 0.0)
+    return xs, ys, es
+
+
+def plot_table1(table: Table, out: Path) -> Path:
+    """Top-1 against OR for every model: each OR, trained on 100 % (with its 100 % point), and cuts."""
+    plt = _pyplot()
+    fig, axes = plt.subplots(1, 3, figsize=(16, 5), sharey=True)
+    panels = (
+        ("each_or", "trained and tested at each OR"),
+        ("trained_100", "trained on 100 %"),
+        ("cuts", "trained on random cuts in [0.2, 1]"),
+    )
+    cmap = plt.get_cmap("tab20")
+    for ax, (key, title) in zip(axes, panels):
+        for i, model in enumerate((*TABLE1_MODELS, "sasi_ctrgcn_gt")):
+            numbers = table.numbers.get(model)
+            if not numbers:
+                continue
+            cells = list(numbers[key])
+            if key == "trained_100":
+                cells.append(numbers["each_or"][3])
+            xs, ys, es = _series(cells)
+            if xs:
+                style = "--" if model == "sasi_ctrgcn_gt" else ("-" if model.startswith("sasi") else ":")
+                ax.errorbar(
+                    xs, ys, yerr=es, label=NAMES[model], linestyle=style, marker="o", color=cmap(i), capsize=2
+                )
+        ax.set_title(title)
+        ax.set_xlabel("observation ratio (%)")
+        ax.set_xticks(X)
+        ax.grid(alpha=0.3)
+    axes[0].set_ylabel("top-1 (%)")
+    if axes[-1].get_legend_handles_labels()[0]:
+        axes[-1].legend(fontsize=7, loc="lower right")
+    return _save(fig, out / "table1_or.png")
+
+
+def plot_table3(table: Table, out: Path) -> Path:
+    plt = _pyplot()
+    paper = paper_results()["table3"]
+    fig, ax = plt.subplots(figsize=(6, 4))
+    xs = [int(a) for a in SEGACC]
+    ours = [table.numbers[a] for a in SEGACC]
+    pts = [(x, c["mean"], c["sd"] or 0.0) for x, c in zip(xs, ours) if c["mean"] is not None]
+    if pts:
+        ax.errorbar(
+            [p[0] for p in pts],
+            [p[1] for p in pts],
+            yerr=[p[2] for p in pts],
+            marker="o",
+            label="ours",
+            capsize=3,
+        )
+    ax.plot(xs, [paper["rows"][a][0] for a in SEGACC], "s--", label="paper (BABEL)")
+    base = table.numbers["baseline"]["mean"]
+    if base is not None:
+        ax.axhline(base, color="grey", linestyle=":", label="CTR-GCN (ours)")
+    ax.axhline(paper["baseline"], color="black", linestyle=":", linewidth=0.8, label="CTR-GCN (paper)")
+    ax.set_xlabel("simulated segmentation accuracy (%)")
+    ax.set_ylabel("top-1 at OR 100 % (%)")
+    ax.legend(fontsize=8)
+    ax.grid(alpha=0.3)
+    return _save(fig, out / "table3_curve.png")
+
+
+def plot_bars(table: Table, out: Path, names: dict[str, str], paper_key: str) -> Path:
+    plt = _pyplot()
+    paper = paper_results()[paper_key]["rows"]
+    keys = list(names)
+    fig, ax = plt.subplots(figsize=(8, 4))
+    idx = range(len(keys))
+    ours = [table.numbers[k]["mean"] or 0.0 for k in keys]
+    errs = [table.numbers[k]["sd"] or 0.0 for k in keys]
+    ax.bar([i - 0.2 for i in idx], ours, width=0.4, yerr=errs, label="ours", capsize=3)
+    ax.bar([i + 0.2 for i in idx], [paper[k] for k in keys], width=0.4, label="paper (BABEL)")
+    ax.set_xticks(list(idx))
+    ax.set_xticklabels([names[k] for k in keys], rotation=20, ha="right", fontsize=8)
+    ax.set_ylabel("top-1 at OR 100 % (%)")
+    ax.legend(fontsize=8)
+    return _save(fig, out / f"{table.name}_bars.png")
+
+
+def learning_curves(runner: Runner, runs: list[Run], out: Path) -> Path | None:
+    """``val/top1`` per epoch of every Table I run trained on 100 % (from its metrics.csv)."""
+    plt = _pyplot()
+    fig, ax = plt.subplots(figsize=(7, 4.5))
+    drawn = False
+    for run in runs:
+        if run.kind != "fit" or not run.row.endswith("/or100") or run.model == "fact":
+            continue
+        path = newest(runner.folder(run), "**/metrics.csv")
+        if path is None:
+            continue
+        epochs, values = [], []
+        with path.open() as f:
+            for rec in csv.DictReader(f):
+                if rec.get("val/top1"):
+                    epochs.append(int(rec["epoch"]) + 1)
+                    values.append(100 * float(rec["val/top1"]))
+        if epochs:
+            ax.plot(epochs, values, label=run.name, linewidth=1)
+            drawn = True
+    if not drawn:
+        _pyplot().close(fig)
+        return None
+    ax.set_xlabel("epoch")
+    ax.set_ylabel("validation top-1 at OR 100 % (%)")
+    ax.legend(fontsize=6, ncol=2)
+    ax.grid(alpha=0.3)
+    return _save(fig, out / "learning_curves.png")
+
+
+def plot_all(tables: dict[str, Table], runner: Runner, runs: list[Run], out: Path) -> list[Path]:
+    paths: list[Path | None] = []
+    if "table1" in tables:
+        paths.append(plot_table1(tables["table1"], out))
+        paths.append(learning_curves(runner, runs, out))
+    if "table3" in tables:
+        paths.append(plot_table3(tables["table3"], out))
+    if "table4" in tables:
+        paths.append(plot_bars(tables["table4"], out, FUSION_NAMES, "table4"))
+    if "table5" in tables:
+        paths.append(plot_bars(tables["table5"], out, TABLE5_NAMES, "table5"))
+    return [p for p in paths if p is not None]

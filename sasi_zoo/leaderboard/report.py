@@ -1,0 +1,324 @@
+"""Tables of the leaderboard: markdown in the paper's layout (ours beside the paper's), CSV and JSON.
+
+Numbers are top-1 in percent at each observation ratio (per-action segmentation accuracy for Table II), the
+mean over the seeds that finished, ``mean ± sd`` when there are several. A cell whose runs have not
+finished is ``-``. Every table's JSON lists the runs behind it with their provenance (``DONE.json``).
+"""
+
+from __future__ import annotations
+
+import csv
+import io
+import json
+import statistics
+from dataclasses import dataclass, field
+from importlib import resources
+from pathlib import Path
+from typing import Any
+
+from sasi_zoo.core.io import atomic_write_json, atomic_write_text
+from sasi_zoo.leaderboard.runner import DONE, Runner
+from sasi_zoo.leaderboard.suites import EACH_OR, FUSIONS, SEGACC, TABLE1_MODELS, TABLE5, Run
+
+RATIOS = ("or25", "or50", "or75", "or100")
+NAMES = {
+    "stgcn": "ST-GCN",
+    "agcn2s": "2s-AGCN",
+    "shiftgcn": "Shift-GCN",
+    "ctrgcn": "CTR-GCN",
+    "mixformer": "Mixformer",
+    "infogcnpp": "InfoGCN++",
+    "blockgcn": "BlockGCN",
+    "skateformer": "Skateformer",
+    "degcn": "DeGCN",
+    "protogcn": "ProtoGCN",
+    "gap_ctrgcn": "GAP + CTR-GCN",
+    "sasi_ctrgcn": "SASI + CTR-GCN",
+    "sasi_blockgcn": "SASI + BlockGCN",
+    "sasi_protogcn": "SASI + ProtoGCN",
+    "sasi_ctrgcn_gt": "SASI + CTR-GCN, ground-truth sub-actions (reference)",
+}
+FUSION_NAMES = {
+    "fusion_add": "Element-wise Addition",
+    "fusion_mul": "Element-wise Multiplication w/o residual",
+    "fusion_mul_res": "Element-wise Multiplication w/ residual",
+    "fusion_concat": "Concatenation",
+    "fusion_xattn": "Cross-Attention w/o residual",
+    "fusion_xattn_res": "Cross-Attention w/ residual",
+}
+TABLE5_NAMES = {
+    "full": "w/ semantic loss function & text retrieval",
+    "no_semantic_loss": "w/o semantic loss function",
+    "no_text_retrieval": "w/o text retrieval",
+}
+
+
+def paper_results() -> dict[str, Any]:
+    return json.loads(resources.files("sasi_zoo.leaderboard").joinpath("paper_results.json").read_text())
+
+
+@dataclass
+class Cell:
+    """The values of one table cell over seeds (fractions in [0, 1]), formatted in percent."""
+
+    values: list[float] = field(default_factory=list)
+
+    @property
+    def mean(self) -> float | None:
+        return 100 * statistics.fmean(self.values) if self.values else None
+
+    @property
+    def sd(self) -> float | None:
+        return 100 * statistics.stdev(self.values) if len(self.values) > 1 else None
+
+    def text(self) -> str:
+        if not self.values:
+            return "-"
+        return f"{self.mean:.2f} ± {self.sd:.2f}" if self.sd is not None else f"{self.mean:.2f}"
+
+    def json(self) -> dict[str, Any]:
+        return {"mean": self.mean, "sd": self.sd, "n": len(self.values)}
+
+
+class Collector:
+    """Reads the finished runs of a plan: metric values by (row, tag) over seeds, and provenance."""
+
+    def __init__(self, runner: Runner, runs: list[Run]) -> None:
+        self.runner = runner
+        self.rows: dict[str, list[Run]] = {}
+        for run in runs:
+            if run.kind == "fit":
+                self.rows.setdefault(run.row, []).append(run)
+
+    def cell(self, row: str, tag: str, metric: str = "top1") -> Cell:
+        values = []
+        for run in self.rows.get(row, []):
+            results = self.runner.results(run) if self.runner.is_done(run) else None
+            value = ((results or {}).get("metrics") or {}).get(tag, {}).get(metric)
+            if value is not None:
+                values.append(float(value))
+        return Cell(values)
+
+    def params(self, row: str) -> int | None:
+        for run in self.rows.get(row, []):
+            results = self.runner.results(run) if self.runner.is_done(run) else None
+            if results and results.get("num_parameters"):
+                return int(results["num_parameters"])
+        return None
+
+    def provenance(self, rows: list[str]) -> list[dict[str, Any]]:
+        out = []
+        for row in rows:
+            for run in self.rows.get(row, []):
+                done = self.runner.folder(run) / DONE
+                out.append(
+                    json.loads(done.read_text()) if done.is_file() else {"run": run.name, "status": "not run"}
+                )
+        return out
+
+
+@dataclass
+class Table:
+    """One table: a title, a header, rows of cells (str) and the JSON of its numbers."""
+
+    name: str
+    title: str
+    header: list[str]
+    rows: list[list[str]]
+    numbers: dict[str, Any]
+    runs: list[dict[str, Any]]
+    notes: list[str] = field(default_factory=list)
+
+    def markdown(self) -> str:
+        lines = [f"## {self.title}", ""]
+        lines.append("| " + " | ".join(self.header) + " |")
+        lines.append("|" + "|".join("---" for _ in self.header) + "|")
+        lines += ["| " + " | ".join(r) + " |" for r in self.rows]
+        return "\n".join(lines + [""] + [f"{n}" for n in self.notes]) + "\n"
+
+    def csv(self) -> str:
+        buf = io.StringIO()
+        writer = csv.writer(buf)
+        writer.writerow(self.header)
+        writer.writerows(self.rows)
+        return buf.getvalue()
+
+    def write(self, out: Path) -> list[Path]:
+        paths = [
+            atomic_write_text(out / f"{self.name}.md", self.markdown()),
+            atomic_write_text(out / f"{self.name}.csv", self.csv()),
+            atomic_write_json(
+                out / f"{self.name}.json", {"title": self.title, "numbers": self.numbers, "runs": self.runs}
+            ),
+        ]
+        return paths
+
+
+def _both(ours: Cell, paper: float | None) -> str:
+    return f"{ours.text()} ({paper:.2f})" if paper is not None else ours.text()
+
+
+def _params(n: int | None) -> str:
+    return f"{n / 1e6:.3f}M" if n else "-"
+
+
+def table1(c: Collector) -> Table:
+    paper = paper_results()["table1"]["rows"]
+    header = [
+        "Method",
+        "Param. (ours)",
+        *[f"each OR {t[2:]}%" for t in RATIOS],
+        *[f"trained 100%, {t[2:]}%" for t in EACH_OR],
+        *[f"cuts, {t[2:]}%" for t in RATIOS],
+    ]
+    rows, numbers, used = [], {}, []
+    for model in (*TABLE1_MODELS, "sasi_ctrgcn_gt"):
+        p = paper.get(model, {})
+        each = [c.cell(f"{model}/{t}", t) for t in EACH_OR] + [c.cell(f"{model}/or100", "or100")]
+        trained = [c.cell(f"{model}/or100", t) for t in EACH_OR]
+        cuts = [c.cell(f"{model}/cuts", t) for t in RATIOS]
+        if model == "sasi_ctrgcn_gt":
+            each, cuts = [Cell()] * 3 + [each[3]], [Cell()] * 4
+        row = [NAMES[model], _params(c.params(f"{model}/or100"))]
+        row += [_both(cell, pv) for cell, pv in zip(each, p.get("each_or", [None] * 4))]
+        row += [_both(cell, pv) for cell, pv in zip(trained, p.get("trained_100", [None] * 3))]
+        row += [cell.text() for cell in cuts]
+        rows.append(row)
+        numbers[model] = {
+            "each_or": [x.json() for x in each],
+            "trained_100": [x.json() for x in trained],
+            "cuts": [x.json() for x in cuts],
+        }
+        used += [f"{model}/{t}" for t in (*EACH_OR, "or100", "cuts")]
+    notes = [
+        "Top-1 %, ours (paper's BABEL number in brackets; ours are on the data named in the provenance).",
+        "each OR: trained and tested at that ratio; trained 100%: the 100% run tested at 25/50/75%; "
+        "cuts: our "
+        "own protocol, trained on random observation cuts in [0.2, 1], tested at every ratio.",
+    ]
+    return Table(
+        "table1", "Table I: top-1 at observation ratios", header, rows, numbers, c.provenance(used), notes
+    )
+
+
+def table2(c: Collector) -> Table:
+    paper = paper_results()["table2"]
+    header = ["Metric", *[f"each OR {t[2:]}%" for t in RATIOS], *[f"trained 100%, {t[2:]}%" for t in EACH_OR]]
+    rows, numbers = [], {}
+    for metric, label in (
+        ("action_acc", "Action"),
+        ("edit", "Edit"),
+        ("f1_50", "F1@50"),
+        ("frame_acc", "Frame"),
+    ):
+        each = [c.cell(f"fact/{t}", t, metric) for t in EACH_OR] + [c.cell("fact/or100", "or100", metric)]
+        trained = [c.cell("fact/or100", t, metric) for t in EACH_OR]
+        if metric in ("edit", "f1_50"):  # already in [0, 100]
+            each = [Cell([v / 100 for v in x.values]) for x in each]
+            trained = [Cell([v / 100 for v in x.values]) for x in trained]
+        ref_each = paper["each_or"] if metric == "action_acc" else [None] * 4
+        ref_trained = paper["trained_100"] if metric == "action_acc" else [None] * 3
+        rows.append(
+            [
+                label,
+                *[_both(x, r) for x, r in zip(each, ref_each)],
+                *[_both(x, r) for x, r in zip(trained, ref_trained)],
+            ]
+        )
+        numbers[metric] = {"each_or": [x.json() for x in each], "trained_100": [x.json() for x in trained]}
+    rows_used = [f"fact/{t}" for t in (*EACH_OR, "or100")]
+    notes = [
+        "Per-action accuracy (the paper's metric), Edit, F1@50 and frame accuracy of the frozen FACT, %."
+    ]
+    return Table(
+        "table2",
+        "Table II: the segmenter at the action level",
+        header,
+        rows,
+        numbers,
+        c.provenance(rows_used),
+        notes,
+    )
+
+
+def table3(c: Collector) -> Table:
+    paper = paper_results()["table3"]
+    header = ["Segmentation Acc. (%)", "Mean Acc. (%) ours", "SD (%) ours", "paper mean", "paper SD"]
+    base = c.cell("ctrgcn/or100", "or100")
+    rows = [
+        [
+            "Baseline (CTR-GCN)",
+            f"{base.mean:.2f}" if base.mean is not None else "-",
+            f"{base.sd:.2f}" if base.sd is not None else "-",
+            f"{paper['baseline']:.2f}",
+            "-",
+        ]
+    ]
+    numbers: dict[str, Any] = {"baseline": base.json()}
+    for acc in SEGACC:
+        cell = c.cell(f"segacc_{acc}/or100", "or100")
+        pm, psd = paper["rows"][acc]
+        rows.append(
+            [
+                acc,
+                f"{cell.mean:.2f}" if cell.mean is not None else "-",
+                f"{cell.sd:.2f}" if cell.sd is not None else "-",
+                f"{pm:.2f}",
+                f"{psd:.2f}" if psd is not None else "-",
+            ]
+        )
+        numbers[acc] = cell.json()
+    used = ["ctrgcn/or100", *[f"segacc_{a}/or100" for a in SEGACC]]
+    notes = [
+        "Top-1 at OR 100 %: SASI + CTR-GCN on ground-truth sub-actions with injected action-level errors."
+    ]
+    return Table(
+        "table3",
+        "Table III: simulated segmentation accuracy",
+        header,
+        rows,
+        numbers,
+        c.provenance(used),
+        notes,
+    )
+
+
+def table4(c: Collector) -> Table:
+    paper = paper_results()["table4"]["rows"]
+    rows, numbers, used = [], {}, []
+    for fusion in FUSIONS:
+        row = "sasi_ctrgcn/or100" if fusion == "fusion_xattn_res" else f"{fusion}/or100"
+        cell = c.cell(row, "or100")
+        rows.append([FUSION_NAMES[fusion], cell.text(), f"{paper[fusion]:.2f}"])
+        numbers[fusion] = cell.json()
+        used.append(row)
+    return Table(
+        "table4",
+        "Table IV: fusion strategies (top-1 at OR 100 %)",
+        ["Fusion Method", "Acc. (%) ours", "paper"],
+        rows,
+        numbers,
+        c.provenance(used),
+    )
+
+
+def table5(c: Collector) -> Table:
+    paper = paper_results()["table5"]["rows"]
+    rows, numbers, used = [], {}, []
+    for name in TABLE5:
+        row = "sasi_ctrgcn/or100" if name == "full" else f"{name}/or100"
+        cell = c.cell(row, "or100")
+        rows.append([TABLE5_NAMES[name], cell.text(), f"{paper[name]:.2f}"])
+        numbers[name] = cell.json()
+        used.append(row)
+    return Table(
+        "table5",
+        "Table V: semantic loss and text retrieval (top-1 at OR 100 %)",
+        ["Method", "Recognition Acc. (%) ours", "paper"],
+        rows,
+        numbers,
+        c.provenance(used),
+    )
+
+
+TABLES = {"table1": table1, "table2": table2, "table3": table3, "table4": table4, "table5": table5}

@@ -1,0 +1,255 @@
+"""Run a leaderboard plan: each run once, dependencies first, finished runs skipped, progress shown.
+
+Every run lives in ``<out>/runs/<row>/seed<k>/``: ``recipe.yaml`` (the recipe with the budget merged in,
+exactly what was trained), ``run.log`` (its output), the Lightning log folder (checkpoints, metrics.csv,
+test_results.json) and, once it has succeeded, ``DONE.json`` with its provenance. A run without
+``DONE.json`` is not finished: it is resumed from its ``last.ckpt`` when there is one, else started again.
+Runs go through ``python -m sasi_zoo fit`` in subprocesses, ``jobs`` side by side with one torch thread
+each; ``jobs=0`` runs them one after the other inside this process (no interpreter start-up per run: the
+smoke budget in CI).
+"""
+
+from __future__ import annotations
+
+import contextlib
+import os
+import subprocess
+import sys
+import time
+from collections.abc import Callable
+from dataclasses import dataclass
+from datetime import datetime, timezone
+from pathlib import Path
+from typing import Any
+
+import yaml
+
+from sasi_zoo.core.io import atomic_write_json, atomic_write_text
+from sasi_zoo.leaderboard.budgets import Budget, apply_budget
+from sasi_zoo.leaderboard.suites import Run
+
+DONE = "DONE.json"
+RESULTS = "test_results.json"
+THREAD_ENV = ("OMP_NUM_THREADS", "MKL_NUM_THREADS")
+
+
+def git_commit(repo: Path) -> str | None:
+    """The checked-out commit of ``repo`` (with ``+dirty`` when it has uncommitted changes), or None."""
+    try:
+        head = subprocess.run(["git", "-C", str(repo), "rev-parse", "HEAD"], capture_output=True, text=True)
+        dirty = subprocess.run(
+            ["git", "-C", str(repo), "status", "--porcelain", "--untracked-files=no"],
+            capture_output=True,
+            text=True,
+        )
+    except OSError:
+        return None
+    if head.returncode:
+        return None
+    return head.stdout.strip() + ("+dirty" if dirty.stdout.strip() else "")
+
+
+def default_repo() -> Path:
+    """The checkout the package runs from (its ``recipes/``), else the current folder."""
+    here = Path(__file__).resolve().parents[2]
+    return here if (here / "recipes").is_dir() else Path.cwd()
+
+
+def newest(folder: Path, pattern: str) -> Path | None:
+    found = sorted(folder.glob(pattern), key=lambda p: p.stat().st_mtime)
+    return found[-1] if found else None
+
+
+@dataclass
+class Outcome:
+    run: Run
+    status: str  # "done" (now), "cached" (earlier), "failed", "blocked" (a needed run failed)
+    seconds: float = 0.0
+    message: str = ""
+
+
+class Runner:
+    """Executes ``runs`` (in plan order) under ``budget`` on ``data_root``, writing under ``out``."""
+
+    def __init__(
+        self,
+        runs: list[Run],
+        budget: Budget,
+        data_root: str,
+        out: str | Path,
+        jobs: int = 2,
+        repo: str | Path | None = None,
+    ) -> None:
+        self.runs = runs
+        self.budget = budget
+        self.data_root = str(data_root)
+        self.out = Path(out)
+        self.jobs = jobs
+        self.repo = Path(repo) if repo is not None else default_repo()
+        self.by_name = {r.name: r for r in runs}
+
+    # --- where things are ------------------------------------------------------------------------
+    def folder(self, run: Run) -> Path:
+        return self.out / "runs" / run.row / f"seed{run.seed}"
+
+    def is_done(self, run: Run) -> bool:
+        return (self.folder(run) / DONE).is_file()
+
+    def results(self, run: Run) -> dict[str, Any] | None:
+        """The run's ``test_results.json`` (the newest, after a resume), or None."""
+        import json
+
+        path = newest(self.folder(run), f"**/{RESULTS}")
+        return json.loads(path.read_text()) if path else None
+
+    # --- what a run executes ---------------------------------------------------------------------
+    def config(self, run: Run) -> dict[str, Any]:
+        recipe = yaml.safe_load((self.repo / run.recipe).read_text())
+        config = apply_budget(recipe, run, self.budget, self.data_root)
+        trainer = config.setdefault("trainer", {})
+        trainer["default_root_dir"] = str(self.folder(run))
+        trainer["enable_progress_bar"] = False
+        for need in run.needs:
+            if self.by_name[need].model == "fact":
+                config["model"]["init_args"]["segmenter_checkpoint"] = str(self.folder(self.by_name[need]))
+        return config
+
+    def argv(self, run: Run) -> list[str]:
+        """``python -m sasi_zoo`` arguments of ``run`` (writes its ``recipe.yaml``)."""
+        folder = self.folder(run)
+        if run.kind == "attention":
+            trained = self.by_name[run.needs[0]]
+            ckpt = newest(self.folder(trained), "**/checkpoints/best*.ckpt")
+            if ckpt is None:
+                raise FileNotFoundError(f"{run.name}: no best checkpoint under {self.folder(trained)}")
+            return [
+                "attention",
+                "--checkpoint",
+                str(ckpt),
+                "--out",
+                str(folder / "maps"),
+                "--samples",
+                "0",
+                "1",
+                "2",
+                "3",
+            ]
+        recipe = atomic_write_text(folder / "recipe.yaml", yaml.safe_dump(self.config(run), sort_keys=False))
+        argv = ["fit", str(recipe)]
+        last = newest(folder, "**/checkpoints/last.ckpt")
+        return argv + ["--ckpt_path", str(last)] if last else argv
+
+    # --- execution -------------------------------------------------------------------------------
+    def execute(self, progress: Callable[[str, Run, Outcome | None], None] | None = None) -> list[Outcome]:
+        """Run everything not done yet; a run whose dependency failed is ``blocked``. Returns the outcomes
+        in plan order. ``progress(event, run, outcome)`` is told ``"start"`` and ``"end"`` of each run."""
+        notify = progress or (lambda *_: None)
+        outcomes: dict[str, Outcome] = {}
+        pending = list(self.runs)
+        active: dict[str, tuple[subprocess.Popen, float]] = {}
+        while pending or active:
+            for run in list(pending):
+                if self.is_done(run):
+                    outcomes[run.name] = Outcome(run, "cached")
+                    pending.remove(run)
+                    notify("end", run, outcomes[run.name])
+                elif any(outcomes.get(n) and outcomes[n].status in ("failed", "blocked") for n in run.needs):
+                    outcomes[run.name] = Outcome(run, "blocked", message=f"needs {', '.join(run.needs)}")
+                    pending.remove(run)
+                    notify("end", run, outcomes[run.name])
+            ready = [
+                r
+                for r in pending
+                if all(n in outcomes and outcomes[n].status in ("done", "cached") for n in r.needs)
+            ]
+            if self.jobs <= 0 and ready:
+                run = ready[0]
+                pending.remove(run)
+                notify("start", run, None)
+                outcomes[run.name] = self._run_here(run)
+                notify("end", run, outcomes[run.name])
+                continue
+            while ready and len(active) < self.jobs:
+                run = ready.pop(0)
+                pending.remove(run)
+                notify("start", run, None)
+                try:
+                    active[run.name] = (self._spawn(run), time.time())
+                except (OSError, FileNotFoundError) as err:
+                    outcomes[run.name] = Outcome(run, "failed", message=str(err))
+                    notify("end", run, outcomes[run.name])
+            for name, (proc, started) in list(active.items()):
+                if proc.poll() is None:
+                    continue
+                del active[name]
+                run = self.by_name[name]
+                outcomes[name] = self._finish(run, proc.returncode, time.time() - started)
+                notify("end", run, outcomes[name])
+            if active:
+                time.sleep(1.0)
+            elif pending and not ready:
+                break  # unreachable dependencies (not in the plan): nothing more can run
+        return [outcomes.get(r.name, Outcome(r, "blocked", message="not reachable")) for r in self.runs]
+
+    def _spawn(self, run: Run) -> subprocess.Popen:
+        folder = self.folder(run)
+        folder.mkdir(parents=True, exist_ok=True)
+        argv = self.argv(run)
+        env = {**os.environ, **{k: "1" for k in THREAD_ENV}}
+        with open(folder / "run.log", "ab") as log:  # the child keeps its own copy of the descriptor
+            return subprocess.Popen(
+                [sys.executable, "-m", "sasi_zoo", *argv],
+                stdout=log,
+                stderr=subprocess.STDOUT,
+                env=env,
+                cwd=self.repo,
+            )
+
+    def _run_here(self, run: Run) -> Outcome:
+        from sasi_zoo.__main__ import main
+
+        folder = self.folder(run)
+        folder.mkdir(parents=True, exist_ok=True)
+        started = time.time()
+        code = 1
+        try:
+            argv = self.argv(run)
+            with (
+                open(folder / "run.log", "a") as log,
+                contextlib.redirect_stdout(log),
+                contextlib.redirect_stderr(log),
+            ):
+                code = int(main(argv) or 0)
+        except SystemExit as err:
+            code = err.code if isinstance(err.code, int) else 1
+        except Exception as err:  # a failed run is reported and the plan goes on
+            (folder / "run.log").open("a").write(f"\n{type(err).__name__}: {err}\n")
+        return self._finish(run, code, time.time() - started)
+
+    def _finish(self, run: Run, code: int, seconds: float) -> Outcome:
+        folder = self.folder(run)
+        if code != 0:
+            return Outcome(run, "failed", seconds, f"exit {code}, see {folder / 'run.log'}")
+        if run.kind == "fit" and self.results(run) is None:
+            return Outcome(run, "failed", seconds, f"no {RESULTS} under {folder} (see run.log)")
+        atomic_write_json(folder / DONE, self.provenance(run, seconds))
+        return Outcome(run, "done", seconds)
+
+    def provenance(self, run: Run, seconds: float) -> dict[str, Any]:
+        """What produced a run: recipe, budget, overrides, seed, commit, time, data and sub-action source."""
+        results = self.results(run) or {}
+        return {
+            "run": run.name,
+            "recipe": run.recipe,
+            "budget": self.budget.name,
+            "overrides": run.overrides,
+            "needs": list(run.needs),
+            "seed": run.seed,
+            "config": str(self.folder(run) / "recipe.yaml"),
+            "commit": git_commit(self.repo),
+            "finished": datetime.now(timezone.utc).isoformat(timespec="seconds"),
+            "seconds": round(seconds, 1),
+            "data_root": self.data_root,
+            "data": results.get("data"),
+            "sub_action_source": results.get("sub_action_source"),
+        }

@@ -1,0 +1,168 @@
+"""The leaderboard: the plan of every suite, the budgets, the tables, and the smoke budget end to end."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import pytest
+import torch
+import yaml
+
+from sasi_zoo.cli.leaderboard import main as leaderboard
+from sasi_zoo.leaderboard.budgets import BUDGETS, CPU_SCALE, apply_budget
+from sasi_zoo.leaderboard.report import Cell, Collector, table1, table3
+from sasi_zoo.leaderboard.runner import DONE, Runner
+from sasi_zoo.leaderboard.suites import TABLE1_MODELS, Run, plan, recognition_run
+from sasi_zoo.models.registry import create_model
+
+REPO = Path(__file__).resolve().parents[1]
+
+
+def _recipe(path: str) -> dict:
+    return yaml.safe_load((REPO / path).read_text())
+
+
+def test_plan_of_all_suites_has_each_run_once_and_dependencies_first() -> None:
+    runs = plan(["all"], [0])
+    names = [r.name for r in runs]
+    assert len(names) == len(set(names))
+    # Table I: 14 models x (3 each-OR + 100 % + cuts) + the ground-truth reference; 4 FACT runs (Table II);
+    # Table III: 5 simulated accuracies; Table IV: 5 fusions besides Table I's; Table V: 2; Fig. 4: 3 maps
+    assert len(runs) == 14 * 5 + 1 + 4 + 5 + 5 + 2 + 3
+    position = {n: i for i, n in enumerate(names)}
+    for run in runs:
+        assert all(position[need] < position[run.name] for need in run.needs), run.name
+        assert (REPO / run.recipe).is_file(), run.recipe
+    # SASI trained on OR 25 % uses the FACT trained on OR 25 %; "cuts" and 100 % use the 100 % segmenter
+    by_name = {r.name: r for r in runs}
+    assert by_name["sasi_ctrgcn/or25/seed0"].needs == ("fact/or25/seed0",)
+    assert by_name["sasi_blockgcn/cuts/seed0"].needs == ("fact/or100/seed0",)
+    assert by_name["ctrgcn/or100/seed0"].needs == ()
+
+
+def test_core_seeds_add_seeds_to_the_ctrgcn_and_sasi_ctrgcn_rows_only() -> None:
+    runs = plan(["table1"], [0], core_seeds=[0, 1, 2])
+    seeds_of = {}
+    for run in runs:
+        seeds_of.setdefault(run.row, set()).add(run.seed)
+    assert seeds_of["ctrgcn/or100"] == {0, 1, 2}
+    assert seeds_of["sasi_ctrgcn/or25"] == {0, 1, 2}
+    assert seeds_of["fact/or25"] == {0, 1, 2}  # each SASI seed gets the segmenter of its seed
+    assert seeds_of["stgcn/or100"] == {0}
+
+
+def test_cpu_budget_scales_the_schedule_and_the_network_and_keeps_the_rest() -> None:
+    recipe = _recipe("recipes/ctrgcn.yaml")
+    (run,) = recognition_run("ctrgcn", "or100", seed=3)
+    config = apply_budget(recipe, run, BUDGETS["cpu"], "/data/x")
+    init = config["model"]["init_args"]
+    epochs = BUDGETS["cpu"].epochs
+    factor = epochs / recipe["trainer"]["max_epochs"]
+    assert config["trainer"]["max_epochs"] == epochs
+    assert init["milestones"] == [round(m * factor) for m in recipe["model"]["init_args"]["milestones"]]
+    assert init["model_args"]["base_channels"] == 16
+    assert init["lr"] == recipe["model"]["init_args"]["lr"]  # the recipe's hyper-parameters are kept
+    assert config["data"]["init_args"]["root"] == "/data/x"
+    assert config["data"]["init_args"]["num_frames"] == BUDGETS["cpu"].frames
+    assert config["seed_everything"] == 3
+    # the paper budget changes nothing but the data root and the seed
+    paper = apply_budget(recipe, run, BUDGETS["paper"], "/data/x")
+    assert paper["model"] == recipe["model"] and paper["trainer"] == recipe["trainer"]
+
+
+def test_cpu_budget_gives_sasi_the_offline_pretrained_text_encoder_and_cuts_their_ratio() -> None:
+    seg, run = recognition_run("sasi_ctrgcn", "cuts", seed=0)
+    config = apply_budget(_recipe(run.recipe), run, BUDGETS["cpu"], "/d")
+    args = config["model"]["init_args"]
+    assert args["model_args"]["text_encoder"] == "sbert"
+    assert args["model_args"]["backbone_args"]["base_channels"] == CPU_SCALE["ctrgcn"]["base_channels"]
+    assert args["train_min_ratio"] == 0.2
+    fact = apply_budget(_recipe(seg.recipe), seg, BUDGETS["cpu"], "/d")
+    assert fact["model"]["init_args"]["model_args"]["hid_dim"] == 256
+
+
+@pytest.mark.parametrize("model", [m for m in TABLE1_MODELS if m in CPU_SCALE])
+def test_every_backbone_builds_and_runs_at_the_cpu_scale(model: str) -> None:
+    net = create_model(model, num_classes=5, in_channels=4, **CPU_SCALE[model])
+    x = torch.randn(2, 4, BUDGETS["cpu"].frames, 25, 1)
+    assert net(x).shape == (2, 5)
+
+
+def test_cells_are_the_mean_and_sd_over_seeds_in_percent() -> None:
+    cell = Cell([0.5, 0.6, 0.7])
+    assert cell.mean == pytest.approx(60.0)
+    assert cell.sd == pytest.approx(10.0)
+    assert cell.text() == "60.00 ± 10.00"
+    assert Cell().text() == "-"
+
+
+def _fake_done(runner: Runner, run: Run, metrics: dict[str, dict[str, float]]) -> None:
+    folder = runner.folder(run) / "version_0"
+    folder.mkdir(parents=True)
+    (folder / "test_results.json").write_text(json.dumps({"metrics": metrics, "num_parameters": 1234}))
+    (runner.folder(run) / DONE).write_text(json.dumps({"run": run.name}))
+
+
+def test_tables_put_our_numbers_beside_the_papers(tmp_path: Path) -> None:
+    runs = plan(["table1", "table3"], [0, 1])
+    runner = Runner(runs, BUDGETS["cpu"], "/d", tmp_path)
+    by_name = {r.name: r for r in runs}
+    _fake_done(runner, by_name["ctrgcn/or100/seed0"], {"or25": {"top1": 0.2}, "or100": {"top1": 0.5}})
+    _fake_done(runner, by_name["ctrgcn/or100/seed1"], {"or25": {"top1": 0.4}, "or100": {"top1": 0.7}})
+    _fake_done(runner, by_name["segacc_80/or100/seed0"], {"or100": {"top1": 0.9}})
+    collector = Collector(runner, runs)
+    t1 = table1(collector)
+    ctr = next(r for r in t1.rows if r[0] == "CTR-GCN")
+    assert ctr[5] == "60.00 ± 14.14 (58.17)"  # each OR 100 %: mean ± sd of the two seeds (paper in brackets)
+    assert ctr[6] == "30.00 ± 14.14 (32.87)"  # trained on 100 %, tested at 25 %
+    assert ctr[2] == "- (43.77)"  # not run yet
+    t3 = table3(collector)
+    assert t3.numbers["80"] == {"mean": pytest.approx(90.0), "sd": None, "n": 1}
+    assert t3.rows[0][1] == "60.00"
+    paths = t1.write(tmp_path / "out")
+    assert json.loads(paths[2].read_text())["numbers"]["ctrgcn"]["each_or"][3]["n"] == 2
+
+
+def test_dry_run_of_the_paper_budget_plans_full_size_runs(tmp_path: Path, capsys) -> None:
+    (tmp_path / "data").mkdir()
+    code = leaderboard(["--suite", "all", "--budget", "paper", "--data", str(tmp_path / "data"), "--out",
+                        str(tmp_path / "out"), "--dry-run"])  # fmt: skip
+    assert code == 0
+    printed = capsys.readouterr().out
+    assert "90 runs, 90 to run, budget paper" in printed
+    runs = plan(["table1"], [0])
+    runner = Runner(runs, BUDGETS["paper"], str(tmp_path / "data"), tmp_path / "out")
+    config = runner.config(next(r for r in runs if r.name == "sasi_ctrgcn/or100/seed0"))
+    assert config["data"]["init_args"]["num_frames"] == 500
+    assert config["model"]["init_args"]["segmenter_checkpoint"] == str(tmp_path / "out/runs/fact/or100/seed0")
+
+
+def test_a_missing_data_root_is_one_clear_line(tmp_path: Path, capsys) -> None:
+    assert leaderboard(["--data", str(tmp_path / "nope"), "--dry-run"]) == 2
+    assert "does not exist" in capsys.readouterr().err
+
+
+@pytest.fixture(scope="module")
+def small_synthetic(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    from sasi_zoo.data.synthetic import write_synthetic_babel
+
+    return write_synthetic_babel(tmp_path_factory.mktemp("synth"), num_sequences=80)
+
+
+def test_smoke_budget_runs_every_suite_and_resumes(small_synthetic: Path, tmp_path: Path) -> None:
+    out = tmp_path / "results"
+    args = ["--suite", "all", "--budget", "smoke", "--data", str(small_synthetic), "--out", str(out),
+            "--jobs", "2"]  # fmt: skip
+    assert leaderboard(args) == 0
+    for name in ("table1", "table2", "table3", "table4", "table5"):
+        assert (out / f"{name}.md").is_file() and (out / f"{name}.json").is_file()
+    assert (out / "table1_or.png").is_file() and (out / "table3_curve.png").is_file()
+    assert any((out / "fig4").rglob("*.png"))
+    numbers = json.loads((out / "table1.json").read_text())
+    assert numbers["numbers"]["sasi_ctrgcn"]["each_or"][0]["n"] == 1
+    provenance = json.loads((out / "table1.json").read_text())["runs"]
+    assert all(p.get("budget") == "smoke" for p in provenance)
+    stamps = {p: p.stat().st_mtime for p in out.glob("runs/**/DONE.json")}
+    assert leaderboard(args) == 0  # everything is done: nothing is trained again
+    assert {p: p.stat().st_mtime for p in out.glob("runs/**/DONE.json")} == stamps
