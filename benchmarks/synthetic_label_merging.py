@@ -1,87 +1,106 @@
-"""How Sentence-BERT label merging treats the synthetic benchmark's paraphrases, per threshold.
+"""Label merging against the synthetic benchmark's ground truth, per method and threshold.
 
-Uses the DataModule's own grouping (:func:`sasi_zoo.data.labels.group_labels`: average linkage on cosine
-distance, holistic and sub-action texts merged together) on every ``proc_label`` the generator can emit,
-weighted by how often it is emitted (paraphrase ``k`` of a primitive with weight ``1 / (k + 1)``).
+Reads ``train.json`` and ``val.json`` of a synthetic benchmark folder exactly as the DataModule does
+(:func:`sasi_zoo.data.prepare.sequence_texts`, no motion is loaded), builds the holistic and sub-action
+class sets with :func:`sasi_zoo.data.label_sets.class_maps` and scores them with
+:func:`sasi_zoo.data.merge_quality.level_quality` against the canonical class of every text
+(:func:`sasi_zoo.data.synthetic.labels.text_classes`), over the training occurrences: purity, groups
+against true classes, adjusted Rand index. The ``founding`` row is the founding code's rule for
+comparison: embeddings only at 0.8, holistic and sub-action texts of train.json **and** val.json clustered
+together, and the sequence label used as the sub-action of a sequence without ``frame_ann``.
 
-Reported per threshold (occurrence-weighted over sub-action labels):
-
-* ``complete``: share of sub-action label occurrences that land in the group of their primitive's
-  canonical label (paraphrases merged);
-* ``pure``: share that land in a group whose occurrences mostly belong to their own primitive; ``pure*``
-  counts mirror-image pairs (left/right variants) as one primitive;
-* ``sub groups``: groups holding sub-action texts (57 primitives; 52 without the mirror distinction);
-* ``holistic``: number of holistic groups (one per class when nothing splits) and classes merged with another.
-
-    python benchmarks/synthetic_label_merging.py [--thresholds 0.7 0.75 0.8 0.85 0.9]
+    python benchmarks/synthetic_label_merging.py --root data/synthetic [--thresholds 0.4 0.5 0.6 0.7 0.8]
 """
 
 from __future__ import annotations
 
 import argparse
 import os
-from collections import Counter, defaultdict
+from collections import Counter
+from pathlib import Path
 
 os.environ.setdefault("HF_HUB_OFFLINE", "1")
 os.environ.setdefault("TRANSFORMERS_OFFLINE", "1")
 
-from sasi_zoo.data.labels import encode_texts, group_labels  # noqa: E402
-from sasi_zoo.data.synthetic.labels import SEQ_LABELS, SUB_LABELS, process_label  # noqa: E402
+from sasi_zoo.data.babel import read_babel  # noqa: E402
+from sasi_zoo.data.cache import cache_key  # noqa: E402
+from sasi_zoo.data.label_merging import TextEvidence, group_texts  # noqa: E402
+from sasi_zoo.data.label_sets import LEVELS, SequenceTexts, class_maps, split_evidence  # noqa: E402
+from sasi_zoo.data.labels import DEFAULT_TEXT_MODEL, cached_embeddings, label_text  # noqa: E402
+from sasi_zoo.data.merge_quality import level_quality  # noqa: E402
+from sasi_zoo.data.prepare import RELEASE_DIR, SPLIT_FILES, default_cache_dir, sequence_texts  # noqa: E402
+from sasi_zoo.data.problems import ProblemLog  # noqa: E402
+from sasi_zoo.data.synthetic.labels import text_classes  # noqa: E402
 
-MIRROR = {"turn_right": "turn_left", "side_step_right": "side_step_left", "raise_right_arm": "raise_left_arm"}
+
+def read_texts(root: Path) -> tuple[dict[str, list[SequenceTexts]], dict[str, list[SequenceTexts]]]:
+    """Per split: the DataModule's texts, and the founding code's (sequence label as sub-action)."""
+    log = ProblemLog(skip_bad=True)
+    ours, founding = {}, {}
+    for split, name in SPLIT_FILES.items():
+        seqs = read_babel(root / RELEASE_DIR / name, log=log)
+        ours[split] = [sequence_texts(s, "proc_label", log) for s in seqs]
+        founding[split] = [
+            SequenceTexts(t.holistic, [(label_text(lab, "proc_label"), lab) for lab in s.frame_labels])
+            if t.holistic and not s.has_frame_ann
+            else t
+            for s, t in zip(seqs, ours[split])
+        ]
+    return ours, founding
 
 
-def emitted(table: dict) -> dict[str, Counter]:
-    """owner -> Counter of proc_label -> emission probability."""
-    out: dict[str, Counter] = {}
-    for owner, (_, paras) in table.items():
-        w = [1.0 / (k + 1) for k in range(len(paras))]
-        c: Counter = Counter()
-        for p, wk in zip(paras, w):
-            c[process_label(p)] += wk / sum(w)
-        out[owner] = c
+def founding_maps(texts: dict[str, list[SequenceTexts]], cache_dir: Path) -> dict[str, dict[str, str]]:
+    """The founding rule: one embedding-only clustering (0.8) of every train and val text together."""
+    pooled = TextEvidence()
+    for split in texts.values():
+        for level in split_evidence(split).values():
+            pooled.counts.update(level.counts)
+    train = split_evidence(texts["train"])
+    counts = train["actions"].counts + train["sub_actions"].counts
+    pooled.counts = Counter({t: counts.get(t, 0) for t in pooled.counts})
+    distinct = sorted(pooled.counts)
+    emb_file = cache_dir / "embeddings" / f"{cache_key({'text_model': DEFAULT_TEXT_MODEL})}.npz"
+    emb = cached_embeddings(distinct, DEFAULT_TEXT_MODEL, emb_file)
+    groups = group_texts(distinct, emb, pooled, 0.8, "embedding")
+    return {level: groups for level in LEVELS}
+
+
+def scores(texts: dict[str, list[SequenceTexts]], maps: dict[str, dict], truth: dict) -> dict:
+    ev = {split: split_evidence(seqs) for split, seqs in texts.items()}
+    out = {}
+    for level in LEVELS:
+        tr, te = ev["train"][level].counts, ev["test"][level].counts
+        table = {t: [tr.get(t, 0), te.get(t, 0), maps[level].get(t)] for t in set(tr) | set(te)}
+        out[level] = level_quality(table, truth[level])
     return out
 
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
-    ap.add_argument("--thresholds", type=float, nargs="+", default=[0.7, 0.75, 0.8, 0.85, 0.9])
+    ap.add_argument("--root", default="data/synthetic")
+    ap.add_argument("--cache-dir", default=None, help="embedding cache (default <root>/.sasi_cache)")
+    ap.add_argument("--methods", nargs="+", default=["evidence", "embedding"])
+    ap.add_argument("--thresholds", type=float, nargs="+", default=[0.4, 0.5, 0.6, 0.7, 0.8])
     args = ap.parse_args()
-    sub = emitted(SUB_LABELS)
-    seq = {k: v for k, v in emitted(SEQ_LABELS).items() if k not in SUB_LABELS}
-    seq_singles = {k: v for k, v in emitted(SEQ_LABELS).items() if k in SUB_LABELS}
-    counts: Counter = Counter()
-    for c in list(sub.values()) + list(seq.values()) + list(seq_singles.values()):
-        counts.update({t: round(1000 * p) for t, p in c.items()})
-    texts = sorted(counts)
-    emb = encode_texts(texts)
-    print(f"{len(texts)} distinct proc_label texts ({sum(len(c) for c in sub.values())} sub-action)")
-    print("threshold  complete  pure   pure*  sub_groups  holistic_groups  holistic_merged")
-    for thr in args.thresholds:
-        name = group_labels(texts, emb, thr, counts)
-        group_owner: dict[str, Counter] = defaultdict(Counter)
-        group_owner_m: dict[str, Counter] = defaultdict(Counter)
-        for owner, c in sub.items():
-            for t, p in c.items():
-                group_owner[name[t]][owner] += p
-                group_owner_m[name[t]][MIRROR.get(owner, owner)] += p
-        total = complete = pure = pure_m = 0.0
-        for owner, c in sub.items():
-            canon = name[process_label(SUB_LABELS[owner][1][0])]
-            for t, p in c.items():
-                total += p
-                complete += p * (name[t] == canon)
-                pure += p * (group_owner[name[t]].most_common(1)[0][0] == owner)
-                pure_m += p * (group_owner_m[name[t]].most_common(1)[0][0] == MIRROR.get(owner, owner))
-        hol_groups: dict[str, set] = defaultdict(set)
-        for owner, c in {**seq, **seq_singles}.items():
-            for t in c:
-                hol_groups[name[t]].add(owner)
-        merged = sorted({o for g in hol_groups.values() if len(g) > 1 for o in g})
-        print(
-            f"{thr:9.2f}  {complete / total:8.3f}  {pure / total:.3f}  {pure_m / total:.3f}  "
-            f"{len(group_owner):10d}  {len(hol_groups):15d}  {len(merged)} {merged if merged else ''}"
-        )
+    root = Path(args.root)
+    cache_dir = Path(args.cache_dir) if args.cache_dir else default_cache_dir(root)
+    truth = text_classes()
+    ours, founding = read_texts(root)
+    rows = [("founding", 0.8, scores(founding, founding_maps(founding, cache_dir), truth))]
+    for method in args.methods:
+        for thr in args.thresholds:
+            maps, _ = class_maps(ours["train"], ours["test"], thr, method, DEFAULT_TEXT_MODEL, cache_dir)
+            rows.append((method, thr, scores(ours, maps, truth)))
+    head = "purity | groups / classes | ARI"
+    print(f"| method | threshold | holistic {head} | sub-action {head} |")
+    print("|---|---|---|---|---|---|---|---|")
+    for method, thr, s in rows:
+        cells = [
+            f"{q['purity']:.3f} | {q['groups']} / {q['classes']} ({q['groups'] / q['classes']:.2f}x) | "
+            f"{q['ari']:.3f}"
+            for q in (s["actions"], s["sub_actions"])
+        ]
+        print(f"| {method} | {thr} | " + " | ".join(cells) + " |")
 
 
 if __name__ == "__main__":

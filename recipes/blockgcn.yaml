@@ -1,27 +1,31 @@
 # Table I row: trained on 100% of each sequence, tested at OR 25/50/75/100.
-# BlockGCN (Zhou et al., CVPR 2024), joint stream.
-# Official NTU config (ZhouYuxuanYX/BlockGCN config/nturgbd120-cross-subject/default.yaml + train.sh): SGD
-# lr 0.05 (nesterov, momentum 0.9, weight decay 4e-4), 5 warm-up epochs, steps [110, 120], 140 epochs,
-# batch 64 (2 GPUs), plain CE, no dropout, AMP. AMP is not set here so that the recipe also runs on CPU:
-# add --trainer.precision=16-mixed on a GPU to match. The spine-shoulder-relative joint transform of the
-# official feeder is done inside the model. T = 500 frames of BABEL with the timestamp channel (upstream:
-# 64-frame crops).
-seed_everything: 0
+# BlockGCN (Zhou et al., CVPR 2024), joint stream; the official feeder's spine-shoulder-relative joint
+# transform is done inside the model.
+# Table I protocol. The paper: "All trainings are conducted using the same set of hyperparameters." Every
+# Table I row (recipes/<model>.yaml) and its OR variants (recipes/or/) use ONE set, CTR-GCN's official NTU
+# schedule (the backbone SASI and GAP are defined on): SGD lr 0.1, Nesterov momentum 0.9, weight decay 4e-4,
+# 5 linear warm-up epochs, steps at 35 and 55 (x0.1), 65 epochs, batch 64, plain CE (no label smoothing), no
+# gradient clipping, seed 1; data: T = 500 frames of BABEL with the timestamp channel, labels merged at
+# cosine 0.8 by the evidence method (merge_threshold, merge_method). Only architecture and loss settings
+# of the model itself differ. tests/test_cli.py checks that every row agrees.
+# This model's own official schedule: recipes/official/blockgcn.yaml.
+# Usage: python -m sasi_zoo fit recipes/blockgcn.yaml --data.root /path/to/babel
+seed_everything: 1
 trainer:
-  max_epochs: 140
+  max_epochs: 65
 model:
   class_path: sasi_zoo.tasks.RecognitionTask
   init_args:
     model: blockgcn
     model_args: {drop_out: 0.0}
     optimizer: sgd
-    lr: 0.05
+    lr: 0.1
     momentum: 0.9
     nesterov: true
     weight_decay: 0.0004
     lr_schedule: multistep
     warmup_epochs: 5
-    milestones: [110, 120]
+    milestones: [35, 55]
     lr_gamma: 0.1
     label_smoothing: 0.0
 data:
@@ -31,5 +35,7 @@ data:
     num_frames: 500
     use_timestamp: true
     batch_size: 64
+    merge_threshold: 0.8
+    merge_method: evidence
     train_ratio: 1.0
     test_ratios: [0.25, 0.5, 0.75, 1.0]

@@ -1,9 +1,14 @@
 # Table I row: trained on 100% of each sequence, tested at OR 25/50/75/100.
 # CTR-GCN (Chen et al., ICCV 2021), joint stream; 1,446,522 parameters at 60 classes, 3 channels, 1 person.
-# Official NTU config (Uason-Chen/CTR-GCN config/nturgbd-cross-subject/default.yaml): SGD lr 0.1 (nesterov,
-# momentum 0.9, weight decay 4e-4 on every parameter), linear warm-up 5 epochs, steps [35, 55] x0.1,
-# 65 epochs, batch 64, plain CE, no dropout. Upstream crops/resizes to T = 64; following the SASI paper we use
-# T = 500 frames of BABEL with the timestamp channel (C = 4).
+# Upstream crops/resizes to T = 64; following the SASI paper we use T = 500 frames of BABEL.
+# Table I protocol. The paper: "All trainings are conducted using the same set of hyperparameters." Every
+# Table I row (recipes/<model>.yaml) and its OR variants (recipes/or/) use ONE set, CTR-GCN's official NTU
+# schedule (the backbone SASI and GAP are defined on): SGD lr 0.1, Nesterov momentum 0.9, weight decay 4e-4,
+# 5 linear warm-up epochs, steps at 35 and 55 (x0.1), 65 epochs, batch 64, plain CE (no label smoothing), no
+# gradient clipping, seed 1; data: T = 500 frames of BABEL with the timestamp channel, labels merged at
+# cosine 0.8 by the evidence method (merge_threshold, merge_method). Only architecture and loss settings
+# of the model itself differ. tests/test_cli.py checks that every row agrees.
+# This model's own official schedule: recipes/official/ctrgcn.yaml.
 # Usage: python -m sasi_zoo fit recipes/ctrgcn.yaml --data.root /path/to/babel
 seed_everything: 1
 trainer:
@@ -30,5 +35,7 @@ data:
     num_frames: 500
     use_timestamp: true
     batch_size: 64
+    merge_threshold: 0.8
+    merge_method: evidence
     train_ratio: 1.0
     test_ratios: [0.25, 0.5, 0.75, 1.0]

@@ -1,16 +1,17 @@
-# DeGCN (Myung et al., IEEE TIP 2024), Table I row: trained on 100% of each sequence, tested at OR 25/50/75/100.
-# Official config (WoominM/DeGCN_pytorch config/nturgbd120-cross-subject/default.yaml): two jointly trained
-# streams (CE with label smoothing 0.1 on each, logits summed), SGD lr 0.1 (nesterov, momentum 0.9,
-# weight decay 4e-4), batch 64, 80 epochs, 5 warm-up epochs.
-# Schedule: upstream is a hybrid, a cosine lr = 0.1 * (1 + cos(pi (e - 5) / 60)) / 2 for epochs 5-52 (while it
-# stays above 0.01), then the steps 0.1 * 0.1^#{35, 60, 75 <= e}: 0.01 until 59, 1e-3 until 74, 1e-4 after.
-# The task's `cosine_step` schedule reproduces it exactly (cosine_epochs 60, cosine_floor 0.1).
-# Upstream crops/resizes to T = 64; following the SASI paper we use T = 500 frames of BABEL with the
-# timestamp channel (C = 4). The official seed is 1.
+# Table I row: trained on 100% of each sequence, tested at OR 25/50/75/100.
+# DeGCN (Myung et al., IEEE TIP 2024): two jointly trained streams (logits summed), eta 4.
+# Table I protocol. The paper: "All trainings are conducted using the same set of hyperparameters." Every
+# Table I row (recipes/<model>.yaml) and its OR variants (recipes/or/) use ONE set, CTR-GCN's official NTU
+# schedule (the backbone SASI and GAP are defined on): SGD lr 0.1, Nesterov momentum 0.9, weight decay 4e-4,
+# 5 linear warm-up epochs, steps at 35 and 55 (x0.1), 65 epochs, batch 64, plain CE (no label smoothing), no
+# gradient clipping, seed 1; data: T = 500 frames of BABEL with the timestamp channel, labels merged at
+# cosine 0.8 by the evidence method (merge_threshold, merge_method). Only architecture and loss settings
+# of the model itself differ. tests/test_cli.py checks that every row agrees.
+# This model's own official schedule: recipes/official/degcn.yaml.
 # Usage: python -m sasi_zoo fit recipes/degcn.yaml --data.root /path/to/babel
 seed_everything: 1
 trainer:
-  max_epochs: 80
+  max_epochs: 65
 model:
   class_path: sasi_zoo.tasks.RecognitionTask
   init_args:
@@ -21,13 +22,11 @@ model:
     momentum: 0.9
     nesterov: true
     weight_decay: 0.0004
-    lr_schedule: cosine_step
-    cosine_epochs: 60
-    cosine_floor: 0.1
+    lr_schedule: multistep
     warmup_epochs: 5
-    milestones: [35, 60, 75]
+    milestones: [35, 55]
     lr_gamma: 0.1
-    label_smoothing: 0.1
+    label_smoothing: 0.0
 data:
   class_path: sasi_zoo.data.BabelDataModule
   init_args:
@@ -35,5 +34,7 @@ data:
     num_frames: 500
     use_timestamp: true
     batch_size: 64
+    merge_threshold: 0.8
+    merge_method: evidence
     train_ratio: 1.0
     test_ratios: [0.25, 0.5, 0.75, 1.0]

@@ -1,23 +1,25 @@
 # Table I row ("Skeleton + text"): GAP + CTR-GCN (Xiang et al., ICCV 2023), trained on 100% of each sequence,
 # tested at OR 25/50/75/100. Method, texts and deviations: docs/gap.md.
-# Official NTU config (MartinXM/GAP config/nturgbd120-cross-subject/lst_joint.yaml, model Model_lst_4part,
-# main_multipart_ntu.py): SGD lr 0.1 (nesterov, momentum 0.9, weight decay 5e-4 on every parameter, the CLIP
-# text tower included), 5 warm-up epochs, steps [90, 100] x0.1, 110 epochs, loss CE + 0.8 * multi-part
-# contrastive loss, AMP, batch 200 of 64-frame crops. Here T = 500 frames of BABEL with the timestamp channel
-# (C = 4), as every Table I row, and batch 64 as recipes/ctrgcn.yaml (GAP's backbone): batch 200 at T = 500
-# does not fit one GPU. The contrastive targets depend on which classes share a batch, so the batch size is
-# part of the recipe. AMP is not set so that the recipe also runs on CPU: add --trainer.precision=16-mixed.
+# Table I protocol. The paper: "All trainings are conducted using the same set of hyperparameters." Every
+# Table I row (recipes/<model>.yaml) and its OR variants (recipes/or/) use ONE set, CTR-GCN's official NTU
+# schedule (the backbone SASI and GAP are defined on): SGD lr 0.1, Nesterov momentum 0.9, weight decay 4e-4,
+# 5 linear warm-up epochs, steps at 35 and 55 (x0.1), 65 epochs, batch 64, plain CE (no label smoothing), no
+# gradient clipping, seed 1; data: T = 500 frames of BABEL with the timestamp channel, labels merged at
+# cosine 0.8 by the evidence method (merge_threshold, merge_method). Only architecture and loss settings
+# of the model itself differ. tests/test_cli.py checks that every row agrees.
+# GAP's own official schedule (110 epochs, steps 90/100, weight decay 5e-4): recipes/official/gap_ctrgcn.yaml.
+# GAP's loss: CE + 0.8 * multi-part contrastive loss (alpha); the
+# contrastive targets depend on which classes share a batch, so the batch size is part of the recipe.
 # Inference costs exactly CTR-GCN (1,446,522 parameters at 60 classes, 3 channels); the training-only heads
 # add 657,925 and the text tower 63,428,096 (ViT-B-32 size).
-# Text tower: the CLIP ViT-B-32 text tower, trained jointly. GAP starts from OpenAI's CLIP weights; offline
-# there are none, so it is RANDOMLY INITIALISED unless --model.init_args.model_args.text_pretrained points to
-# a local open_clip checkpoint (e.g. /path/open_clip_model.safetensors; add
-# --model.init_args.model_args.text_quick_gelu true for OpenAI weights) or names an open_clip tag that is
-# cached or downloadable (openai).
+# Text tower: the CLIP ViT-B-32 text tower with OpenAI's pretrained weights (text_pretrained: openai,
+# QuickGELU), as GAP defines it, trained jointly. The weights download once into the Hugging Face cache;
+# offline the run stops at once and says how to pass a local file instead
+# (--model.init_args.model_args.text_pretrained /path/open_clip_model.safetensors; null = random tower).
 # Run: python -m sasi_zoo fit recipes/gap_ctrgcn.yaml --data.root /path/to/babel
 seed_everything: 1
 trainer:
-  max_epochs: 110
+  max_epochs: 65
 model:
   class_path: sasi_zoo.tasks.gap.GAPTask
   init_args:
@@ -26,8 +28,8 @@ model:
       drop_out: 0.0
       text_encoder: clip
       text_config: ViT-B-32
-      text_pretrained: null
-      text_quick_gelu: false
+      text_pretrained: openai
+      text_quick_gelu: true
       freeze_text: false
       alpha: 0.8
     text_lr_ratio: 1.0
@@ -35,10 +37,10 @@ model:
     lr: 0.1
     momentum: 0.9
     nesterov: true
-    weight_decay: 0.0005
+    weight_decay: 0.0004
     lr_schedule: multistep
     warmup_epochs: 5
-    milestones: [90, 100]
+    milestones: [35, 55]
     lr_gamma: 0.1
     label_smoothing: 0.0
 data:
@@ -48,5 +50,7 @@ data:
     num_frames: 500
     use_timestamp: true
     batch_size: 64
+    merge_threshold: 0.8
+    merge_method: evidence
     train_ratio: 1.0
     test_ratios: [0.25, 0.5, 0.75, 1.0]

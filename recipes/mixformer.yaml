@@ -1,13 +1,18 @@
 # Table I row: trained on 100% of each sequence, tested at OR 25/50/75/100.
-# Skeleton-MixFormer (Xin et al., ACM MM 2023), joint stream.
-# Official NTU config (ElricXin/Skeleton-MixFormer config/nturgbd120-cross-subject/default.yaml): SGD lr 0.1
-# (nesterov, momentum 0.9, weight decay 5e-4), 5 warm-up epochs, steps [35, 55, 75], 100 epochs, batch 128
-# (2 GPUs), plain CE, no dropout.
-# The network fixes its input at 64 frames (Linear(Frames, Frames)): it resamples the DataModule's T = 500
-# frames (BABEL, with the timestamp channel) to 64 inside the model, as the official feeder resizes crops.
-seed_everything: 0
+# Skeleton-MixFormer (Xin et al., ACM MM 2023), joint stream. The network fixes its input at 64 frames
+# (Linear(Frames, Frames)): it resamples the DataModule's T = 500 frames to 64 inside the model.
+# Table I protocol. The paper: "All trainings are conducted using the same set of hyperparameters." Every
+# Table I row (recipes/<model>.yaml) and its OR variants (recipes/or/) use ONE set, CTR-GCN's official NTU
+# schedule (the backbone SASI and GAP are defined on): SGD lr 0.1, Nesterov momentum 0.9, weight decay 4e-4,
+# 5 linear warm-up epochs, steps at 35 and 55 (x0.1), 65 epochs, batch 64, plain CE (no label smoothing), no
+# gradient clipping, seed 1; data: T = 500 frames of BABEL with the timestamp channel, labels merged at
+# cosine 0.8 by the evidence method (merge_threshold, merge_method). Only architecture and loss settings
+# of the model itself differ. tests/test_cli.py checks that every row agrees.
+# This model's own official schedule: recipes/official/mixformer.yaml.
+# Usage: python -m sasi_zoo fit recipes/mixformer.yaml --data.root /path/to/babel
+seed_everything: 1
 trainer:
-  max_epochs: 100
+  max_epochs: 65
 model:
   class_path: sasi_zoo.tasks.RecognitionTask
   init_args:
@@ -17,10 +22,10 @@ model:
     lr: 0.1
     momentum: 0.9
     nesterov: true
-    weight_decay: 0.0005
+    weight_decay: 0.0004
     lr_schedule: multistep
     warmup_epochs: 5
-    milestones: [35, 55, 75]
+    milestones: [35, 55]
     lr_gamma: 0.1
     label_smoothing: 0.0
 data:
@@ -29,6 +34,8 @@ data:
     root: data/babel
     num_frames: 500
     use_timestamp: true
-    batch_size: 128
+    batch_size: 64
+    merge_threshold: 0.8
+    merge_method: evidence
     train_ratio: 1.0
     test_ratios: [0.25, 0.5, 0.75, 1.0]

@@ -1,26 +1,32 @@
-# ProtoGCN (Liu et al., CVPR 2025), Table I row: trained on 100% of each sequence, tested at OR 25/50/75/100.
-# Official joint-stream (j) config (firework8/ProtoGCN configs/ntu120_xsub/j.py): SGD lr 0.025 at batch 16
-# (nesterov, momentum 0.9, weight decay 5e-4), cosine annealing to 0 with no warm-up, 150 epochs, no label
-# smoothing, 400 prototypes, CE + 0.2 * class-specific contrastive loss.
-# Differences from upstream: the cosine is stepped per epoch (upstream per iteration); T = 500 frames of
-# BABEL with the timestamp channel (upstream 100-frame clips, 10-clip testing); the DataModule's own
-# augmentation (upstream: rotation 0.2 rad + spatial flip).
+# Table I row: trained on 100% of each sequence, tested at OR 25/50/75/100.
+# ProtoGCN (Liu et al., CVPR 2025), joint stream: 400 prototypes, CE + 0.2 * class-specific contrastive
+# loss (the official model's). Official batch 16 at lr 0.025; here batch 64 at lr 0.1 like every row.
+# Table I protocol. The paper: "All trainings are conducted using the same set of hyperparameters." Every
+# Table I row (recipes/<model>.yaml) and its OR variants (recipes/or/) use ONE set, CTR-GCN's official NTU
+# schedule (the backbone SASI and GAP are defined on): SGD lr 0.1, Nesterov momentum 0.9, weight decay 4e-4,
+# 5 linear warm-up epochs, steps at 35 and 55 (x0.1), 65 epochs, batch 64, plain CE (no label smoothing), no
+# gradient clipping, seed 1; data: T = 500 frames of BABEL with the timestamp channel, labels merged at
+# cosine 0.8 by the evidence method (merge_threshold, merge_method). Only architecture and loss settings
+# of the model itself differ. tests/test_cli.py checks that every row agrees.
+# This model's own official schedule: recipes/official/protogcn.yaml.
 # Usage: python -m sasi_zoo fit recipes/protogcn.yaml --data.root /path/to/babel
-seed_everything: 0
+seed_everything: 1
 trainer:
-  max_epochs: 150
+  max_epochs: 65
 model:
   class_path: sasi_zoo.tasks.RecognitionTask
   init_args:
     model: protogcn
     model_args: {num_prototypes: 400, csc_weight: 0.2, drop_out: 0.0}
     optimizer: sgd
-    lr: 0.025
+    lr: 0.1
     momentum: 0.9
     nesterov: true
-    weight_decay: 0.0005
-    lr_schedule: cosine
-    warmup_epochs: 0
+    weight_decay: 0.0004
+    lr_schedule: multistep
+    warmup_epochs: 5
+    milestones: [35, 55]
+    lr_gamma: 0.1
     label_smoothing: 0.0
 data:
   class_path: sasi_zoo.data.BabelDataModule
@@ -28,6 +34,8 @@ data:
     root: data/babel
     num_frames: 500
     use_timestamp: true
-    batch_size: 16
+    batch_size: 64
+    merge_threshold: 0.8
+    merge_method: evidence
     train_ratio: 1.0
     test_ratios: [0.25, 0.5, 0.75, 1.0]

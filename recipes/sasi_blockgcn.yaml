@@ -1,14 +1,22 @@
 # SASI + BlockGCN (Table I, "Skeleton + text"): trained on 100% of each sequence, tested at OR 25/50/75/100.
-# Method and every open choice: docs/sasi.md. The paper trains every model with "the same set of
-# hyperparameters": CTR-GCN's official ones here (SGD lr 0.1, Nesterov, momentum 0.9, weight decay 4e-4,
-# 5 warm-up epochs, steps at 35 and 55, 65 epochs, batch 64), for all three SASI backbones.
-# Text branch: the CLIP ViT-B-32 text tower (63,428,096 parameters), randomly initialised ("following the
-# encoder design of CLIP"); for OpenAI's weights add --model.init_args.model_args.text_pretrained openai
-# (downloads once) or a local file path. The sub-actions come from the frozen FACT segmenter: train it first
+# Method and every open choice: docs/sasi.md.
+# Table I protocol. The paper: "All trainings are conducted using the same set of hyperparameters." Every
+# Table I row (recipes/<model>.yaml) and its OR variants (recipes/or/) use ONE set, CTR-GCN's official NTU
+# schedule (the backbone SASI and GAP are defined on): SGD lr 0.1, Nesterov momentum 0.9, weight decay 4e-4,
+# 5 linear warm-up epochs, steps at 35 and 55 (x0.1), 65 epochs, batch 64, plain CE (no label smoothing), no
+# gradient clipping, seed 1; data: T = 500 frames of BABEL with the timestamp channel, labels merged at
+# cosine 0.8 by the evidence method (merge_threshold, merge_method). Only architecture and loss settings
+# of the model itself differ. tests/test_cli.py checks that every row agrees.
+# SASI has no schedule of its own: the paper states this one.
+# Text branch: the CLIP ViT-B-32 text tower (63,428,096 parameters) with OpenAI's pretrained weights
+# (text_pretrained: openai, QuickGELU), fine-tuned with the rest. The weights download once into the Hugging
+# Face cache; offline the run stops at once and says how to pass a local file instead
+# (--model.init_args.model_args.text_pretrained /path/open_clip_model.safetensors; null = random tower).
+# The sub-actions come from the frozen FACT segmenter: train it first
 # with `python -m sasi_zoo fit recipes/segmenter/fact.yaml` (it writes runs/segmenter/fact, read here), or
 # pass --model.init_args.segmenter_checkpoint PATH (a .ckpt or a run folder).
 # Run: python -m sasi_zoo fit recipes/sasi_blockgcn.yaml --data.root /path/to/babel
-seed_everything: 0
+seed_everything: 1
 trainer:
   max_epochs: 65
 model:
@@ -19,7 +27,8 @@ model:
       backbone_args: {drop_out: 0.0}
       text_encoder: clip
       text_config: ViT-B-32
-      text_pretrained: null
+      text_pretrained: openai
+      text_quick_gelu: true
       freeze_text: false
       text_source: text
       fusion: xattn_res
@@ -50,5 +59,7 @@ data:
     num_frames: 500
     use_timestamp: true
     batch_size: 64
+    merge_threshold: 0.8
+    merge_method: evidence
     train_ratio: 1.0
     test_ratios: [0.25, 0.5, 0.75, 1.0]

@@ -1,13 +1,17 @@
-# Shift-GCN (Cheng et al., CVPR 2020), joint stream, pure-PyTorch temporal shift.
 # Table I row: trained on 100% of each sequence, tested at OR 25/50/75/100.
-# Official config (kchengiva/Shift-GCN config/nturgbd-cross-subject/train_joint.yaml + main.py): SGD lr 0.1
-# (nesterov, momentum 0.9), steps [60, 80, 100], 140 epochs, batch 64, plain CE, no warm-up. Upstream hard-codes
-# weight decay per parameter: 1e-4 by default, 1e-3 on Linear_weight, 0 on Feature_Mask; the network's
-# weight_decay_groups() gives these groups, used when the task asks the network for its groups (else 1e-4 on
-# every parameter). T = 500 frames of BABEL with the timestamp channel (upstream: 300 loop-padded frames).
-seed_everything: 0
+# Shift-GCN (Cheng et al., CVPR 2020), joint stream, pure-PyTorch temporal shift.
+# Table I protocol. The paper: "All trainings are conducted using the same set of hyperparameters." Every
+# Table I row (recipes/<model>.yaml) and its OR variants (recipes/or/) use ONE set, CTR-GCN's official NTU
+# schedule (the backbone SASI and GAP are defined on): SGD lr 0.1, Nesterov momentum 0.9, weight decay 4e-4,
+# 5 linear warm-up epochs, steps at 35 and 55 (x0.1), 65 epochs, batch 64, plain CE (no label smoothing), no
+# gradient clipping, seed 1; data: T = 500 frames of BABEL with the timestamp channel, labels merged at
+# cosine 0.8 by the evidence method (merge_threshold, merge_method). Only architecture and loss settings
+# of the model itself differ. tests/test_cli.py checks that every row agrees.
+# This model's own official schedule: recipes/official/shiftgcn.yaml.
+# Usage: python -m sasi_zoo fit recipes/shiftgcn.yaml --data.root /path/to/babel
+seed_everything: 1
 trainer:
-  max_epochs: 140
+  max_epochs: 65
 model:
   class_path: sasi_zoo.tasks.RecognitionTask
   init_args:
@@ -17,10 +21,10 @@ model:
     lr: 0.1
     momentum: 0.9
     nesterov: true
-    weight_decay: 0.0001
+    weight_decay: 0.0004
     lr_schedule: multistep
-    warmup_epochs: 0
-    milestones: [60, 80, 100]
+    warmup_epochs: 5
+    milestones: [35, 55]
     lr_gamma: 0.1
     label_smoothing: 0.0
 data:
@@ -30,5 +34,7 @@ data:
     num_frames: 500
     use_timestamp: true
     batch_size: 64
+    merge_threshold: 0.8
+    merge_method: evidence
     train_ratio: 1.0
     test_ratios: [0.25, 0.5, 0.75, 1.0]

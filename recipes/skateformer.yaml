@@ -1,35 +1,43 @@
 # Table I row: trained on 100% of each sequence, tested at OR 25/50/75/100.
-# SkateFormer (Do & Kim, ECCV 2024), joint stream.
-# Official NTU config (KAIST-VICLab/SkateFormer config/train/ntu120_csub/SkateFormer_j.yaml): AdamW lr 1e-3,
-# weight decay 0.1 on every parameter, 500 epochs, batch 128, 25 warm-up epochs, cosine schedule, gradient
-# clipping at global norm 1.0, label-smoothing CE 0.1, attention dropout 0.5, drop path 0.2.
-# Differences from upstream: the schedule is stepped per epoch, warm-up lr * (e + 1) / 25 then a half-cosine
-# to 0 (upstream: per-iteration timm cosine from 1e-7 to a 1e-5 floor, over the whole run); the official
-# feeder's augmentations (Skeleton-AdaIN, flips, joint drops) are not used, the DataModule rotates instead.
-# The network drops joint 21, reorders the parts and resamples the T = 500 BABEL frames (with the timestamp
-# channel) to 512, the next multiple of its 64-frame partition constraint (upstream samples 64 frames).
-seed_everything: 0
+# SkateFormer (Do & Kim, ECCV 2024), joint stream; attention dropout 0.5 and drop path 0.2 (the official
+# model's). The network drops joint 21, reorders the parts and resamples T = 500 to 512 frames.
+# Official training is AdamW (recipes/official/skateformer.yaml); the shared SGD set is the paper's
+# protocol, not a tuned one for this transformer.
+# Table I protocol. The paper: "All trainings are conducted using the same set of hyperparameters." Every
+# Table I row (recipes/<model>.yaml) and its OR variants (recipes/or/) use ONE set, CTR-GCN's official NTU
+# schedule (the backbone SASI and GAP are defined on): SGD lr 0.1, Nesterov momentum 0.9, weight decay 4e-4,
+# 5 linear warm-up epochs, steps at 35 and 55 (x0.1), 65 epochs, batch 64, plain CE (no label smoothing), no
+# gradient clipping, seed 1; data: T = 500 frames of BABEL with the timestamp channel, labels merged at
+# cosine 0.8 by the evidence method (merge_threshold, merge_method). Only architecture and loss settings
+# of the model itself differ. tests/test_cli.py checks that every row agrees.
+# This model's own official schedule: recipes/official/skateformer.yaml.
+# Usage: python -m sasi_zoo fit recipes/skateformer.yaml --data.root /path/to/babel
+seed_everything: 1
 trainer:
-  max_epochs: 500
-  gradient_clip_val: 1.0
-  gradient_clip_algorithm: norm
+  max_epochs: 65
 model:
   class_path: sasi_zoo.tasks.RecognitionTask
   init_args:
     model: skateformer
     model_args: {attn_drop: 0.5, drop_path: 0.2, drop_out: 0.0}
-    optimizer: adamw
-    lr: 0.001
-    weight_decay: 0.1
-    lr_schedule: cosine
-    warmup_epochs: 25
-    label_smoothing: 0.1
+    optimizer: sgd
+    lr: 0.1
+    momentum: 0.9
+    nesterov: true
+    weight_decay: 0.0004
+    lr_schedule: multistep
+    warmup_epochs: 5
+    milestones: [35, 55]
+    lr_gamma: 0.1
+    label_smoothing: 0.0
 data:
   class_path: sasi_zoo.data.BabelDataModule
   init_args:
     root: data/babel
     num_frames: 500
     use_timestamp: true
-    batch_size: 128
+    batch_size: 64
+    merge_threshold: 0.8
+    merge_method: evidence
     train_ratio: 1.0
     test_ratios: [0.25, 0.5, 0.75, 1.0]

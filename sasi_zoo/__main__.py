@@ -13,15 +13,17 @@ import os
 import pkgutil
 import sys
 import warnings
+from pathlib import Path
 
 TRAINER_COMMANDS = ("fit", "validate", "test", "predict")
 _NOT_COMMANDS = {"lightning_cli"}
+# Lightning warnings that are noise for the zoo (each reviewed; an empty loader's warning is not among them:
+# the CLI refuses an empty test split and the DataModule an empty training split):
 _QUIET = (
-    r".*does not have many workers.*",
-    r".*Checkpoint directory .* exists and is not empty.*",
-    r".*Total length of .* across ranks is zero.*",
-    r".*The number of training batches .* is smaller than the logging interval.*",
-    r".*isinstance\(treespec, LeafSpec\).*",
+    r".*does not have many workers.*",  # a speed hint; data.num_workers is a documented recipe setting
+    r".*Checkpoint directory .* exists and is not empty.*",  # --ckpt_path last resumes into its own folder
+    r".*The number of training batches .* is smaller than the logging interval.*",  # tiny data sets
+    r".*isinstance\(treespec, LeafSpec\).*",  # a torch deprecation inside Lightning's own code
 )
 
 
@@ -33,7 +35,7 @@ def available_commands() -> list[str]:
     import sasi_zoo.cli
 
     extra = [m.name for m in pkgutil.iter_modules(sasi_zoo.cli.__path__) if not m.name.startswith("_")]
-    return [*TRAINER_COMMANDS, *sorted(set(extra) - _NOT_COMMANDS)]
+    return [*TRAINER_COMMANDS, *sorted(set(extra) - _NOT_COMMANDS - set(TRAINER_COMMANDS))]
 
 
 def recipe_as_config(argv: list[str]) -> list[str]:
@@ -52,21 +54,63 @@ def _usage() -> str:
     )
 
 
+def _without_option(argv: list[str], option: str) -> list[str]:
+    """``argv`` without ``option VALUE`` and ``option=VALUE``."""
+    out, skip = [], False
+    for arg in argv:
+        if skip or arg.startswith(option + "="):
+            skip = False
+            continue
+        skip = arg == option
+        if not skip:
+            out.append(arg)
+    return out
+
+
 def run_trainer_command(argv: list[str]) -> int:
+    """Run LightningCLI on ``argv``; a usage mistake, a refused checkpoint, a non-finite loss or a signal ends
+    with one line on stderr and a non-zero status (2: usage, 1: run failed, 128 + signal: interrupted)."""
     os.environ.setdefault("JSONARGPARSE_DEPRECATION_WARNINGS", "off")
     for pattern in _QUIET:
         warnings.filterwarnings("ignore", message=pattern)
     for name in ("lightning.pytorch.utilities.rank_zero", "lightning.fabric.utilities.rank_zero"):
         logging.getLogger(name).addFilter(_drop_tips)
-    from sasi_zoo.cli.lightning_cli import SasiCLI
+    from sasi_zoo.cli.lightning_cli import CLIError, SasiCLI
+    from sasi_zoo.data.problems import BabelDataError
+    from sasi_zoo.tasks.callbacks import DataSettingsMismatch, Interrupted
+    from sasi_zoo.tasks.recognition import NonFiniteLossError
 
+    args = recipe_as_config(argv)
+    if len(args) > 2 and args[1] == "--config" and not Path(args[2]).is_file():
+        print(f"error: recipe {args[2]} not found (recipes are under recipes/, e.g. recipes/quickstart.yaml)",
+              file=sys.stderr)  # fmt: skip
+        return 2
     saved_argv = sys.argv
-    sys.argv = [saved_argv[0] if saved_argv else "sasi_zoo"]  # so LightningCLI reads only ``args``
+    # LightningCLI reads sys.argv, and DDP's launcher starts the other ranks with this same command line
+    sys.argv = [saved_argv[0] if saved_argv else "sasi_zoo", *args]
     try:
-        SasiCLI(args=recipe_as_config(argv))
+        SasiCLI()
+    except CLIError as error:
+        print(f"error: {error}", file=sys.stderr)
+        return 2
+    except Interrupted as stop:
+        resume = " ".join(["python -m sasi_zoo", *_without_option(argv, "--ckpt_path"), "--ckpt_path last"])
+        print(f"interrupted by {stop}; resume with: {resume}", file=sys.stderr)
+        return 128 + (2 if stop.signal_name == "SIGINT" else 15)
+    except (BabelDataError, DataSettingsMismatch, NonFiniteLossError, FileNotFoundError) as error:
+        print(f"error: {error}", file=sys.stderr)
+        return 1
     finally:
         sys.argv = saved_argv
     return 0
+
+
+def is_file_prediction(argv: list[str]) -> bool:
+    """``predict --checkpoint SRC ...`` without a recipe: ``sasi_zoo.cli.predict``, not LightningCLI."""
+    rest = argv[1:]
+    has_recipe = "--config" in rest or any(a.startswith("--config=") for a in rest)
+    has_recipe = has_recipe or bool(rest) and rest[0].endswith((".yaml", ".yml", ".json"))
+    return argv[:1] == ["predict"] and not has_recipe and any(a.split("=")[0] == "--checkpoint" for a in rest)
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -75,7 +119,7 @@ def main(argv: list[str] | None = None) -> int:
         print(_usage())
         return 0 if argv else 2
     command, rest = argv[0], argv[1:]
-    if command in TRAINER_COMMANDS:
+    if command in TRAINER_COMMANDS and not is_file_prediction(argv):
         return run_trainer_command(argv)
     if command not in available_commands():
         print(f"unknown command {command!r}\n{_usage()}", file=sys.stderr)

@@ -91,6 +91,18 @@ def test_label_starting_after_dur_is_dropped(tmp_path):
         ),
         (lambda r: r["frame_ann"]["labels"][0].update(start_t="0"), "bad_field", "start_t"),
         (lambda r: r.update(babel_sid=8), "bad_field", "does not match"),
+        # issue 13: each of these crashed, was read silently, or opened a file outside the motion root
+        (lambda r: r.update(feat_p="../outside/7_poses.npz"), "bad_path", "contains '..'"),
+        (lambda r: r.update(feat_p="SYN/../../7_poses.npz"), "bad_path", "contains '..'"),
+        (lambda r: r.update(feat_p="/etc/7_poses.npz"), "bad_path", "is absolute"),
+        (lambda r: r.update(feat_p="SYN/7\x00_poses.npz"), "bad_path", "NUL byte"),
+        (lambda r: r.update(feat_p="SYN\\7_poses.npz"), "bad_path", "backslash"),
+        (lambda r: r.update(babel_sid=2**63), "bad_field", "[0, 2**63)"),
+        (lambda r: r.update(babel_sid=-7), "bad_field", "[0, 2**63)"),
+        (lambda r: r.update(dur=10**400), "bad_field", "dur must be a finite number"),
+        (lambda r: r.update(dur=3600.5), "too_long", "limit of 3600 s"),
+        (lambda r: r.update(frame_ann="walk"), "bad_field", "frame_ann(s) must be an object or null"),
+        (lambda r: r.update(seq_anns=5, frame_anns=5) or r.pop("seq_ann"), "bad_field", "seq_ann(s)"),
     ],
 )
 def test_bad_records_name_file_and_sid(tmp_path, mutate, kind, needle):
@@ -116,14 +128,58 @@ def test_malformed_json_and_duplicate_sid(tmp_path):
     path = write_split(tmp_path, "train.json", '{"1": {"babel_sid": 1,, }')
     with pytest.raises(BabelDataError, match=r"train\.json.*malformed JSON.*line 1"):
         read_babel(path)
-    rec = json.dumps(record(1, 1.0, "walk", None))
-    dup = write_split(tmp_path, "val.json", f'{{"1": {rec}, "1": {rec}}}')
-    with pytest.raises(BabelDataError, match=r"val\.json.*duplicate key '1'"):
+    log = ProblemLog(skip_bad=True)
+    assert read_babel(path, log=log) == [] and log.dropped() == {"sequences": 0, "files": [str(path)]}
+
+
+def test_duplicate_sid_in_one_file_drops_only_the_later_record(tmp_path):
+    pairs = [(1, "walk"), (1, "run"), (2, "sit")]
+    first, later, other = (json.dumps(record(sid, 1.0, action, None)) for sid, action in pairs)
+    dup = write_split(tmp_path, "val.json", f'{{"1": {first}, "2": {other}, "1": {later}}}')
+    with pytest.raises(BabelDataError, match=r"val\.json: sid 1: key '1' appears more than once"):
         read_babel(dup)
     log = ProblemLog(skip_bad=True)
-    assert read_babel(dup, log=log) == [] and log.counts() == {"duplicate_sid": 1}
+    seqs = read_babel(dup, log=log)  # the old reader dropped the whole file and said "1 bad sequence"
+    assert [(s.sid, s.seq_labels[0].proc_label) for s in seqs] == [(1, "walk"), (2, "sit")]
+    assert log.counts() == {"duplicate_sid": 1} and log.dropped() == {"sequences": 1, "files": []}
 
 
 def test_missing_file_is_explained(tmp_path):
     with pytest.raises(FileNotFoundError, match="babel_v1.0_release"):
         read_babel(tmp_path / "train.json")
+
+
+@pytest.mark.parametrize(
+    ("text", "needle"),
+    [
+        (b'{"1": {"babel_sid": 1, "feat_p": "\xff"}}', "not UTF-8 text (byte 0xff"),
+        (b'{"1": {"babel_sid": 1, "dur": 1' + b"0" * 5000 + b"}}", "malformed JSON (ValueError"),
+        (b"[" * 100_000, "malformed JSON"),
+        (b'["not", "an", "object"]', "top level must be an object"),
+    ],
+)
+def test_unreadable_file_is_one_whole_file_problem(tmp_path, text, needle):
+    path = tmp_path / "train.json"
+    path.write_bytes(text)
+    with pytest.raises(BabelDataError) as err:
+        read_babel(path)
+    assert str(path) in str(err.value) and needle in str(err.value)
+    log = ProblemLog(skip_bad=True)
+    assert read_babel(path, log=log) == []
+    assert log.dropped() == {"sequences": 0, "files": [str(path)]}
+
+
+def test_repeated_field_and_odd_keys(tmp_path):
+    rec = json.dumps(record(5, 1.0, "walk", None))
+    twice = rec[:-1] + ', "dur": 9.0}'  # a second "dur" in the record
+    huge = 2**63
+    big = json.dumps({**record(5, 1.0, "walk", None), "babel_sid": huge})
+    six = json.dumps(record(6, 1.0, "walk", None))
+    path = write_split(tmp_path, "train.json", f'{{"5": {twice}, "\u00b2": {six}, "{huge}": {big}}}')
+    with pytest.raises(BabelDataError, match=r"train\.json: sid 5: field 'dur' appears twice"):
+        read_babel(path)
+    log = ProblemLog(skip_bad=True)
+    # key "²" is no sid (the old reader crashed on int("²")): the record's babel_sid names it
+    assert [s.sid for s in read_babel(path, log=log)] == [6]
+    assert [p.kind for p in log.problems] == ["bad_field"] * 2
+    assert log.problems[1].sid is None and f"got {huge}" in log.problems[1].message

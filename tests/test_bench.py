@@ -1,32 +1,119 @@
-"""``python -m sasi_zoo bench``: models measured side by side, results as JSON (no timing asserted)."""
+"""``python -m sasi_zoo bench``: the JSON schema, SASI/FACT rows, bf16 fallback, FLOP and memory counting
+(never a timing)."""
 
 from __future__ import annotations
 
 import json
 
 import pytest
+import torch
+from torch import nn
 
+from sasi_zoo.bench import machine, measure
+from sasi_zoo.bench.official import official_key
+from sasi_zoo.bench.subjects import Subject, select
 from sasi_zoo.cli import bench
 
-
-def test_bench_writes_every_model_with_ratios_to_the_reference(tmp_path):
-    out = tmp_path / "bench.json"
-    rc = bench.main(["--models", "ctrgcn", "stgcn", "--frames", "16", "--repeats", "2", "--out", str(out)])
-    assert rc == 0
-    result = json.loads(out.read_text())
-    assert result["reference"] == "ctrgcn" and set(result["models"]) == {"ctrgcn", "stgcn"}
-    assert result["models"]["ctrgcn"]["ratio"] == 1.0
-    assert result["models"]["stgcn"]["params"] == 3_098_832
-    for row in result["models"].values():
-        assert len(row["times_ms"]) == 2 and row["frames"] == 16
-
-
-def test_bench_default_selection_is_every_backbone():
-    selected = bench._select(None)
-    assert "ctrgcn" in selected and "protogcn" in selected
-    assert not any(name.startswith(("sasi", "fact", "framewise")) for name in selected)
+RECORD_KEYS = {"model", "frames", "batch", "latency_ms", "throughput", "gflops", "components", "ratios"}
+TINY = [
+    "--tiny",
+    "--frames",
+    "12",
+    "--warmup",
+    "0",
+    "--repeats",
+    "1",
+    "--threads",
+    "1",
+    "--matmul-size",
+    "128",
+]
 
 
-def test_bench_unknown_model_is_an_error_in_words():
+def _run(tmp_path, *extra: str) -> dict:
+    out, md = tmp_path / "bench.json", tmp_path / "bench.md"
+    assert bench.main([*TINY, "--json", str(out), "--markdown", str(md), *extra]) == 0
+    assert "| model |" in md.read_text()
+    return json.loads(out.read_text())
+
+
+def test_bench_json_has_one_record_per_model_with_sasi_split_by_component(tmp_path):
+    result = _run(tmp_path, "--models", "sasi_ctrgcn", "fact")
+    rows = {r["model"]: r for r in result["records"]}
+    assert set(rows) == {"ctrgcn", "sasi_ctrgcn", "fact"}  # the reference is always run
+    for row in rows.values():
+        assert RECORD_KEYS <= set(row) and row["frames"] == 12 and row["batch"] == 1
+        assert row["latency_ms"] > 0 and row["gflops"] > 0 and row["peak_memory_mb"] > 0
+    assert rows["ctrgcn"]["ratios"] == {"latency": 1.0, "throughput": 1.0, "gflops": 1.0, "peak_memory": 1.0}
+    assert rows["sasi_ctrgcn"]["kind"] == "sasi" and rows["fact"]["kind"] == "segmenter"
+    parts = rows["sasi_ctrgcn"]["components"]
+    assert list(parts) == ["segmenter", "text lookup", "backbone", "fusion and head"]
+    assert all(p["latency_ms"] > 0 for p in parts.values())
+    # the pipeline runs FACT and a CTR-GCN: more FLOPs than the CTR-GCN alone
+    assert rows["sasi_ctrgcn"]["gflops"] > rows["ctrgcn"]["gflops"]
+    m = result["machine"]
+    assert m["threads"] == 1 and m["torch"] == torch.__version__ and "flags" in m["cpu"]
+    assert result["precisions"] == {"fp32": {"used": "fp32", "note": "fp32 requested"}}
+    assert set(result["matmul_gflops"]) == {"fp32"} and rows["fact"]["precision_used"] == "fp32"
+
+
+def test_bf16_falls_back_to_fp32_on_a_cpu_without_bf16_hardware(tmp_path, monkeypatch):
+    monkeypatch.setattr(machine, "cpu_info", lambda: {"model": "test", "flags": ["avx2"], "cores": 1})
+    result = _run(tmp_path, "--models", "ctrgcn", "--precision", "fp32", "bf16")
+    assert result["precisions"]["bf16"]["used"] == "fp32"
+    assert "falls back to fp32" in result["precisions"]["bf16"]["note"]
+    assert [(r["precision"], r["precision_used"]) for r in result["records"]] == [
+        ("fp32", "fp32"),
+        ("bf16", "fp32"),
+    ]
+    assert all(r["ratios"]["latency"] == 1.0 for r in result["records"])  # each against its own precision
+
+
+def test_bf16_runs_under_autocast_where_the_hardware_has_it(tmp_path, monkeypatch):
+    monkeypatch.setattr(bench, "bf16_native", lambda device: (True, "test"))
+    result = _run(tmp_path, "--models", "ctrgcn", "--precision", "bf16")
+    assert result["precisions"]["bf16"] == {"used": "bf16", "note": "test"}
+    assert set(result["matmul_gflops"]) == {"bf16"} and result["records"][0]["precision_used"] == "bf16"
+
+
+def test_flops_and_peak_memory_of_a_linear_layer():
+    net = nn.Linear(64, 32, bias=False)
+    subject = Subject("linear", net.eval(), (torch.randn(4, 64),), "backbone")
+    counts = measure.count(subject, torch.device("cpu"), bf16=False)
+    assert counts["gflops"] == pytest.approx(2 * 4 * 64 * 32 / 1e9)
+    # weight 64*32 + input 4*64 + output 4*32 float32 values
+    assert counts["peak_memory_mb"] * 2**20 == pytest.approx(4 * (64 * 32 + 4 * 64 + 4 * 32))
+
+
+def test_peak_storage_counts_live_allocations_only():
+    with measure.PeakStorage([]) as peak:
+        a = torch.ones(100)
+        b = a * 2
+        del a, b  # 800 bytes were live together
+        c = torch.ones(50)
+        view = c[:10]  # a view allocates nothing
+    assert peak.peak == 800 and peak.current == 200 and view.numel() == 10
+
+
+def test_selection_covers_sasi_and_segmenters_and_rejects_unknown_patterns():
+    chosen = select(None)
+    assert {"ctrgcn", "sasi_ctrgcn", "fact", "framewise", "protogcn"} <= set(chosen)
+    assert "sasi" not in chosen  # the alias of sasi_ctrgcn is not run twice
     with pytest.raises(SystemExit, match="no registered model matches"):
-        bench._select(["nonexistent*"])
+        select(["nonexistent*"])
+
+
+@pytest.mark.parametrize(
+    ("ours", "official"),
+    [
+        ("data_bn.weight", "data_bn.weight"),
+        ("blocks.0.gcn.convs.2.conv4.bias", "l1.gcn1.convs.2.conv4.bias"),
+        ("blocks.4.gcn.down.1.running_mean", "l5.gcn1.down.1.running_mean"),
+        ("blocks.4.residual.0.weight", "l5.residual.conv.weight"),
+        ("blocks.9.tcn.branches.1.3.weight", "l10.tcn1.branches.1.3.conv.weight"),
+        ("blocks.9.tcn.branches.0.4.bias", "l10.tcn1.branches.0.3.bn.bias"),
+        ("blocks.9.tcn.branches.2.4.bias", "l10.tcn1.branches.2.4.bias"),
+    ],
+)
+def test_official_ctrgcn_key_mapping(ours, official):
+    assert official_key(ours) == official

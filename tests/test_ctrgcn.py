@@ -7,8 +7,10 @@ import torch
 
 from sasi_zoo import create_model
 from sasi_zoo.models import tiny_config
+from sasi_zoo.models.backbones._stages import GCNTCNBlock
 from sasi_zoo.models.backbones.base import count_parameters
-from sasi_zoo.models.backbones.ctrgcn import CTRGC
+from sasi_zoo.models.backbones.ctrgcn import CTRGC, UnitGCN
+from sasi_zoo.models.backbones.ctrgcn_fused import max_pool_t3
 from sasi_zoo.models.graph import spatial_graph
 
 
@@ -76,3 +78,55 @@ def test_bad_inputs_give_clear_errors() -> None:
         model(torch.randn(2, 3, 16, 25, 2))
     with pytest.raises(ValueError, match="divisible by 4"):
         create_model("ctrgcn", base_channels=6)
+
+
+def _randomise_eval_state(model: torch.nn.Module) -> None:
+    """Non-trivial BN statistics and affine terms, and alpha != 0, so that every fold is exercised."""
+    g = torch.Generator().manual_seed(1)
+    for m in model.modules():
+        if isinstance(m, torch.nn.BatchNorm2d | torch.nn.BatchNorm1d):
+            m.running_mean.copy_(torch.rand(m.num_features, generator=g) - 0.5)
+            m.running_var.copy_(torch.rand(m.num_features, generator=g) + 0.5)
+            m.weight.data.copy_(torch.rand(m.num_features, generator=g) + 0.5)
+            m.bias.data.copy_(torch.rand(m.num_features, generator=g) - 0.5)
+        if isinstance(m, UnitGCN):
+            m.alpha.data.fill_(0.7)
+
+
+def test_eval_fused_block_equals_the_module_path() -> None:
+    # stage_blocks [2, 1, 1]: the input block (no residual, rel 8), an identity residual, two strided blocks
+    model = create_model("ctrgcn", in_channels=4, base_channels=8, stage_blocks=[2, 1, 1]).eval()
+    _randomise_eval_state(model)
+    x = torch.randn(2, 4, 13, 25)  # odd T: the strided max-pool and 1x1 branches sample frames 0, 2, ...
+    with torch.no_grad():
+        for block in model.blocks:
+            expected = GCNTCNBlock.forward(block, x)  # the plain module path
+            got = model.blocks[0].__class__.forward(block, x)  # eval: fused_block
+            torch.testing.assert_close(got, expected, rtol=1e-5, atol=1e-5 * float(expected.abs().max()))
+            x = expected
+
+
+@pytest.mark.parametrize(("t", "stride"), [(7, 1), (8, 1), (7, 2), (8, 2)])
+def test_max_pool_of_three_frames_matches_torch(t: int, stride: int) -> None:
+    x = torch.randn(2, 3, t, 5)
+    pool = torch.nn.MaxPool2d((3, 1), stride=(stride, 1), padding=(1, 0))
+    torch.testing.assert_close(max_pool_t3(x, stride), pool(x), rtol=0, atol=0)
+
+
+def test_eval_logits_match_training_mode_module_path_of_full_model() -> None:
+    model = create_model("ctrgcn", base_channels=8, stage_blocks=[1, 1, 1]).eval()
+    _randomise_eval_state(model)
+    x = torch.randn(1, 3, 20, 25, 1)
+    with torch.no_grad():
+        fused = model(x)
+        for block in model.blocks:  # blocks take the module path, BN stays in eval
+            block.training = True
+        plain = model(x)
+    torch.testing.assert_close(fused, plain, rtol=1e-5, atol=1e-5 * float(plain.abs().max()))
+
+
+def test_eval_with_autograd_takes_the_module_path_and_has_gradients() -> None:
+    model = create_model("ctrgcn", **tiny_config("ctrgcn")).eval()
+    x = torch.randn(1, 3, 16, 25, 1, requires_grad=True)
+    model(x).sum().backward()  # the fused path works in place: it must not run under autograd
+    assert x.grad is not None and float(x.grad.abs().sum()) > 0

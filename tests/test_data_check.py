@@ -117,3 +117,46 @@ def test_check_clean_dataset_prints_summary(tmp_path, capsys):
 def test_check_missing_release(tmp_path, capsys):
     assert data_main(["check", "--root", str(tmp_path)]) == 1
     assert "train.json" in capsys.readouterr().out
+
+
+def test_merge_scores_golden():
+    from sasi_zoo.data.merge_quality import merge_scores
+
+    # groups x = {A, A, B}, y = {B}: purity 3/4; pairs within cells 1, within groups 3, within classes 2 of
+    # C(4, 2) = 6: expected index 3 * 2 / 6 = 1, so ARI = (1 - 1) / (2.5 - 1) = 0
+    s = merge_scores(["A", "A", "B", "B"], ["x", "x", "x", "y"], [1, 1, 1, 1])
+    assert s == {"purity": 0.75, "groups": 2, "classes": 2, "ari": 0.0, "occurrences": 4}
+    # the same partition with weights: 3 occurrences of one text, 1 of another
+    w = merge_scores(["A", "B", "B"], ["x", "x", "y"], [2, 1, 1])
+    assert w["purity"] == 0.75 and w["ari"] == 0.0
+    assert merge_scores(["A", "B"], ["x", "y"], [2, 3])["ari"] == 1.0
+    # one class split in two, by hand: truth A x4, B x2; groups x = {A, A}, y = {A, A}, z = {B, B}:
+    # cell pairs 3 * C(2, 2) = 3, group pairs 3, class pairs C(4, 2) + C(2, 2) = 7, all pairs C(6, 2) = 15;
+    # expected 3 * 7 / 15 = 1.4, ARI = (3 - 1.4) / ((3 + 7) / 2 - 1.4) = 1.6 / 3.6
+    split = merge_scores(["A", "A", "B"], ["x", "y", "z"], [2, 2, 2])
+    assert split["purity"] == 1.0 and split["groups"] == 3 and split["ari"] == pytest.approx(1.6 / 3.6)
+
+
+def test_check_reports_train_only_class_sets_and_unseen_test_labels(tmp_path, capsys):
+    root = write_tiny_dataset(tmp_path, n_train=12, n_val=6)
+
+    def rename(recs):
+        first, second = list(recs.values())[:2]
+        first["seq_ann"]["labels"][0].update(raw_label="juggle torches", proc_label="juggle torches")
+        second["frame_ann"]["labels"][0].update(raw_label="hop twice", proc_label="hop twice")
+
+    edit(root, "val.json", rename)
+    assert data_main(["check", "--root", str(root), "--merge-threshold", "-1"]) == 0
+    out = capsys.readouterr().out
+    assert "label merging (off); class sets from train.json only" in out
+    assert (
+        "  holistic: 3 train texts -> 3 groups; val.json 4 texts, 1 not in train.json: 0 mapped, 1 unseen"
+        in out
+    )
+    assert (
+        "sub-actions: 8 train texts -> 8 groups; val.json 9 texts, 1 not in train.json: 0 mapped, 1 unseen"
+        in out
+    )
+    assert "note: 1 test sequences whose holistic label is unseen in training (dropped)" in out
+    assert "samples: train 12 (incl. validation hold-out), test 5" in out
+    assert "ground truth" not in out  # not the synthetic benchmark

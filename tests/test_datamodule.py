@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import json
 import math
+import os
+import stat
 
 import numpy as np
 import pytest
@@ -11,7 +13,7 @@ import torch
 from data_fixtures import frame_label, ramp_joints, record, write_motion, write_split, write_tiny_dataset
 
 import sasi_zoo.data.prepare as prep
-from sasi_zoo.data import BATCH_KEYS, IGNORE_INDEX, NONE_INDEX, BabelDataModule
+from sasi_zoo.data import BATCH_KEYS, IGNORE_INDEX, NONE_INDEX, BabelDataError, BabelDataModule
 
 T = 20  # output frames; the golden sequence has 60 source frames at 30 fps (2 s)
 # sub-actions A [0, 0.5) s, B [0.5, 1.2) s, C [1.2, 2.0) s -> start frames 0, 15, 36 on the 30-fps grid.
@@ -177,9 +179,52 @@ def test_cache_reused_and_key_changes(tmp_path, monkeypatch):
     np.testing.assert_array_equal(again.arrays["joints"], first.arrays["joints"])
     monkeypatch.undo()
     assert make_dm(root, label_level="act_cat").prepared.cache_path != first.cache_path
-    write_motion(root / "motion", "SYN/SYN/1_poses.npz", ramp_joints(90))
+    write_motion(root / "motion", "SYN/SYN/1_poses.npz", ramp_joints(60, seed=99))
     assert make_dm(root).prepared.cache_path != first.cache_path
     assert not list((root / "cache").rglob("*.tmp"))
+
+
+def test_same_size_replacement_with_mtime_restored_rebuilds(tmp_path):
+    # rsync -a / cp -p: same size, same mtime, other bytes; the old (size, mtime) key reused the stale cache
+    root = golden_root(tmp_path)
+    first = make_dm(root).prepared
+    path = root / "motion" / "SYN/SYN/1_poses.npz"
+    st = path.stat()
+    write_motion(root / "motion", "SYN/SYN/1_poses.npz", ramp_joints(60, seed=99) + 5.0)
+    os.utime(path, ns=(st.st_atime_ns, st.st_mtime_ns))
+    assert path.stat().st_size == st.st_size and path.stat().st_mtime_ns == st.st_mtime_ns
+    again = make_dm(root).prepared
+    assert again.cache_path != first.cache_path
+    sid = list(again.arrays["sid"]).index(1)
+    lo, hi = again.arrays["offsets"][sid : sid + 2]
+    new = ramp_joints(60, seed=99) + 5.0
+    np.testing.assert_allclose(again.arrays["joints"][lo:hi], new - new[0, 1], atol=0.05)
+
+
+def test_content_hashes_are_memoised_and_cache_files_are_tidy(tmp_path, monkeypatch):
+    import sasi_zoo.data.cache as cache
+
+    root = golden_root(tmp_path)
+    orphan = root / "cache" / ".samples.npz.x1y2.tmp"
+    orphan.parent.mkdir(parents=True)
+    orphan.write_bytes(b"left by a killed writer")
+    first = make_dm(root).prepared
+    assert not orphan.exists()  # removed when the cache was opened (under its lock)
+    mask = os.umask(0)
+    os.umask(mask)
+    written = [*first.cache_path.iterdir(), root / "cache" / "fingerprints.json", root / "cache" / ".lock"]
+    assert {p.name for p in written} >= {"samples.npz", "label_maps.json", "meta.json"}
+    for p in written:  # normal permissions, not mkstemp's 0600
+        assert stat.S_IMODE(p.stat().st_mode) == 0o666 & ~mask, p
+
+    def no_hashing(*a, **k):
+        raise AssertionError("file hashed again")
+
+    monkeypatch.setattr(cache.hashlib, "blake2b", no_hashing)
+    assert make_dm(root).prepared.cache_path == first.cache_path  # every hash came from the memo
+    write_motion(root / "motion", "SYN/SYN/2_poses.npz", ramp_joints(60, seed=7))
+    with pytest.raises(AssertionError, match="hashed again"):  # a rewritten file is hashed again
+        _ = make_dm(root).prepared
 
 
 def test_top_k_and_min_count_drop_other_classes(tmp_path):
@@ -195,7 +240,8 @@ def test_label_merging_in_the_datamodule(tmp_path):
     plain, merged = make_dm(root), make_dm(root, merge_threshold=0.8)
     assert "stand up" in plain.label_maps["sub_actions"]
     # all-MiniLM-L6-v2 puts "stand" and "stand up" above 0.8 cosine; both occur 4 times, the shorter names it
-    assert merged.prepared.summary["label_groups"] == {"stand": ["stand", "stand up"]}
+    groups = merged.prepared.summary["label_groups"]
+    assert groups == {"actions": {}, "sub_actions": {"stand": ["stand", "stand up"]}}
     assert set(merged.label_maps["sub_actions"]) == set(plain.label_maps["sub_actions"]) - {"stand up"}
     assert merged.label_maps["actions"] == plain.label_maps["actions"]
     assert merged.prepared.cache_path != plain.prepared.cache_path
@@ -260,3 +306,90 @@ def test_train_sequence_without_holistic_text_is_dropped_not_a_crash(tmp_path):
     dm = make_dm(root, label_level="act_cat")
     assert "uniquecat" not in dm.label_maps["sub_actions"]
     assert dm.prepared.summary["samples"]["train"] == 11
+
+
+def _edit_train(root, fn):
+    path = root / "babel_v1.0_release" / "train.json"
+    recs = json.loads(path.read_text())
+    fn(recs)
+    path.write_text(json.dumps(recs))
+
+
+def _far_joints(root):
+    write_motion(root / "motion", "SYN/SYN/1_poses.npz", ramp_joints(60) + 7e4)  # finite, beyond float16
+
+
+def _outside_root(root):
+    write_motion(root, "elsewhere/1_poses.npz", ramp_joints(60))  # a valid file outside motion/
+    _edit_train(root, lambda r: r["1"].update(feat_p="../elsewhere/1_poses.npz"))
+
+
+def _huge_sid(root):
+    big = 2**63
+    _edit_train(root, lambda r: r.update({str(big): {**r.pop("1"), "babel_sid": big}}))
+
+
+HOSTILE = {  # issue 13: each trained on a wrong input, crashed without naming the sequence, or read outside
+    "float16_overflow": (_far_joints, "out_of_range", "sid 1: "),
+    "feat_p_outside_root": (_outside_root, "bad_path", "sid 1: feat_p '../elsewhere/1_poses.npz'"),
+    "feat_p_nul": (
+        lambda r: _edit_train(r, lambda d: d["1"].update(feat_p="SYN/\x00.npz")),
+        "bad_path",
+        "NUL",
+    ),
+    "sid_2_63": (_huge_sid, "bad_field", "2**63"),
+    "dur_mismatch": (
+        lambda r: _edit_train(r, lambda d: d["1"].update(dur=2.6)),
+        "duration_mismatch",
+        "sid 1",
+    ),
+}
+
+
+@pytest.mark.parametrize("case", sorted(HOSTILE))
+def test_hostile_sequences_are_named_and_skippable(tmp_path, case):
+    root = golden_root(tmp_path)
+    mutate, kind, needle = HOSTILE[case]
+    mutate(root)
+    with pytest.raises(BabelDataError) as err:
+        _ = make_dm(root).num_classes
+    assert "train.json" in str(err.value) and needle in str(err.value), str(err.value)
+    with pytest.warns(UserWarning, match=rf"skipped 1 bad sequence\(s\) \(1 {kind}\)"):
+        skipped = make_dm(root, skip_bad=True).prepared
+    assert skipped.summary["samples"] == {"train": 3, "test": 1}
+    assert np.isfinite(skipped.arrays["joints"]).all()
+
+
+def test_dur_tolerance_and_large_sane_coordinates(tmp_path):
+    root = golden_root(tmp_path)  # 2 s of motion per sequence
+    _edit_train(root, lambda d: d["1"].update(dur=2.45))  # within max(0.5 s, 5 %)
+    write_motion(root / "motion", "SYN/SYN/2_poses.npz", ramp_joints(60) + 900.0)  # 900 m: still in range
+    joints = make_dm(root).prepared.arrays["joints"]
+    assert np.isfinite(joints).all() and np.abs(joints).max() < 100  # centred on the first frame
+
+
+def test_empty_splits_fail_early_and_check_says_so(tmp_path):
+    from sasi_zoo.data import check_dataset
+
+    root = golden_root(tmp_path)
+    write_split(root, "val.json", {})
+    with pytest.raises(BabelDataError, match=r"val\.json: no usable test sample \(0 sequence"):
+        _ = make_dm(root).num_classes
+    write_split(root, "train.json", {})  # the old code linked num_classes = 0 (a division by zero later)
+    with pytest.raises(BabelDataError, match=r"train\.json: no usable train sample.*data check"):
+        _ = make_dm(root).num_classes
+    report = check_dataset(root, merge_threshold=None, cache_dir=root / "cache")
+    assert not report.ok and len(report.problems) == 2  # the old check said "problems: 0" for 0 samples
+    assert "problems: 2" in report.format()
+
+
+def test_unreadable_files_are_counted_as_files_not_sequences(tmp_path):
+    root = golden_root(tmp_path)
+    write_split(root, "test.json", '{"7": {"babel_sid": 7,')  # truncated; BABEL's test.json is never a target
+    with pytest.warns(
+        UserWarning, match=r"skipped 0 bad sequence\(s\) and 1 whole file\(s\) \(every sequence of"
+    ):
+        _ = make_dm(root, skip_bad=True).prepared
+    (root / "babel_v1.0_release" / "train.json").write_bytes(b'{"1": "caf\xe9"}')  # Latin-1, not UTF-8
+    with pytest.raises(BabelDataError, match=r"train\.json: not UTF-8 text"):
+        _ = make_dm(root).num_classes

@@ -12,7 +12,7 @@ from torch.utils.data import DataLoader
 
 from sasi_zoo.core.batch import IGNORE_INDEX, NONE_INDEX
 from sasi_zoo.models import create_model, tiny_config
-from sasi_zoo.models.segmenters.fact import FACT
+from sasi_zoo.models.segmenters.fact import FACT, fact_width
 from sasi_zoo.models.segmenters.fact_blocks import BlockOut, frame_segments
 from sasi_zoo.models.segmenters.fact_losses import (
     SegTargets,
@@ -151,8 +151,39 @@ def test_bad_inputs_are_clear_errors():
     x, _ = net.example_inputs(batch_size=2, num_frames=8)
     with pytest.raises(ValueError, match="valid_len"):
         net(x, torch.tensor([8, 9]))
-    with pytest.raises(ValueError, match="hid_dim"):
-        FACT(num_sub_actions=40, max_sub_actions=4, hid_dim=16, a_dim=8)
+    with pytest.raises(ValueError, match="a_dim=64 must not exceed hid_dim=48"):
+        FACT(num_sub_actions=40, max_sub_actions=4, hid_dim=16, a_dim=64, min_free_channels=7)
+
+
+def test_width_grows_to_fit_the_vocabulary():
+    # C + 1 token logits + the free feature channels, rounded up to even; else the configured hid_dim.
+    assert fact_width(512, 11) == 512  # GTEA
+    assert fact_width(512, 383) == 512 and fact_width(512, 384) == 514
+    assert fact_width(512, 1000) == 1130 and fact_width(512, 1001) == 1130
+    assert fact_width(16, 14, min_free_channels=1) == 16 and fact_width(16, 15, min_free_channels=1) == 18
+    net = FACT(num_sub_actions=40, max_sub_actions=4, hid_dim=16, a_dim=8, min_free_channels=7)
+    assert net.hid_dim == 48 and net.blocks[0].frame_branch(torch.zeros(3, 256)).shape == (3, 48)
+
+
+def test_fact_with_a_thousand_sub_actions_trains_one_step():
+    torch.manual_seed(0)
+    cfg = {**tiny_config("fact"), "num_sub_actions": 1000, "min_free_channels": 8}
+    net = create_model("fact", **cfg)
+    assert net.hid_dim == 1010
+    x, valid_len = net.example_inputs(batch_size=2, num_frames=16)
+    g = torch.Generator().manual_seed(1)
+    labels = torch.randint(0, 1000, (2, 4), generator=g).repeat_interleave(4, dim=1)
+    labels = labels.masked_fill(torch.arange(16) >= valid_len[:, None], IGNORE_INDEX)
+    opt = torch.optim.Adam(net.parameters(), lr=1e-3)
+    probs, losses = net.forward_train(x, valid_len, labels)
+    loss = sum(losses.values())
+    assert probs.shape == (2, 16, 1000) and torch.isfinite(loss)
+    loss.backward()
+    grads = [p.grad for p in net.parameters()]
+    assert all(g is not None and torch.isfinite(g).all() for g in grads)
+    before = [p.detach().clone() for p in net.parameters()]
+    opt.step()
+    assert any(not torch.equal(a, p) for a, p in zip(before, net.parameters()))
 
 
 def _batches(n: int = 4, t: int = 16) -> list[dict[str, torch.Tensor]]:

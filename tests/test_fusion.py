@@ -9,7 +9,7 @@ import pytest
 import torch
 
 from sasi_zoo.models.fusion.cross_attention import CrossAttentionFusion
-from sasi_zoo.models.fusion.mlp import SubActionMLP, masked_mean
+from sasi_zoo.models.fusion.mlp import SubActionMLP, TokenMLP, masked_mean
 from sasi_zoo.models.fusion.simple import FUSIONS, build_fusion
 
 
@@ -131,3 +131,101 @@ def test_every_table_iv_fusion_builds_and_backpropagates():
 def test_masked_mean_uses_real_slots():
     t = torch.tensor([[[1.0], [3.0], [100.0]]])
     assert masked_mean(t, torch.tensor([[True, True, False]])).item() == 2.0
+
+
+# --- token-level key/value side (SASI text_features="tokens") ---------------------------------------------
+
+
+def _token_inputs(n: int = 2, l: int = 3, s: int = 5, d_text: int = 6, t: int = 4, d: int = 8):
+    g = torch.Generator().manual_seed(0)
+    x = torch.randn(n, t, d, generator=g)
+    t_tok = torch.randn(n, l, s, d_text, generator=g)
+    lengths = torch.tensor([[3, 5, 2], [4, 1, 5]])
+    token_mask = torch.arange(s) < lengths[..., None]
+    sub_mask = torch.tensor([[True, True, False], [True, True, True]])
+    return x, t_tok, sub_mask, token_mask
+
+
+def test_token_mlp_stretches_the_context_axis_to_the_sequence_length_by_hand():
+    torch.manual_seed(0)
+    mlp = TokenMLP(6, 8, context_length=77, seq_len=4, hidden_dim=8, dropout=0.0).eval()
+    _, t_tok, sub_mask, token_mask = _token_inputs()
+    out = mlp(t_tok, sub_mask, token_mask)
+    assert out.shape == (2, 3, 4, 8)
+    w, b = mlp.stretch.weight, mlp.stretch.bias  # (77 -> 4)
+    n, l = 1, 0
+    feats = mlp.features(t_tok[n, l][None], token_mask[n, l][None])[0]  # (S, 8), zero on padding
+    expect = torch.stack([sum(w[t, s] * feats[s] for s in range(5)) + b[t] for t in range(4)])
+    torch.testing.assert_close(out[n, l], expect)
+    assert out[0, 2].abs().sum() == 0  # a "none" slot
+
+
+@pytest.mark.parametrize("name", FUSIONS)
+def test_token_fusion_shapes_and_padding_tokens_cannot_change_the_output(name):
+    torch.manual_seed(0)
+    fusion = build_fusion(name, 8, 6, text_features="tokens", seq_len=4, dropout=0.0)
+    x, t_tok, sub_mask, token_mask = _token_inputs()
+    noisy = t_tok.clone()
+    noisy[~token_mask] = 1e3 * torch.randn(int((~token_mask).sum()), 6)  # garbage in every padding token
+    noisy[0, 2] = -50.0  # and in the "none" slot
+    longer = torch.cat([t_tok, torch.randn(2, 3, 7, 6)], dim=2)  # more padding positions (S = 12)
+    longer_mask = torch.cat([token_mask, torch.zeros(2, 3, 7, dtype=torch.bool)], dim=2)
+    for mode in ("train", "eval"):  # train: batch-norm statistics over the real tokens only
+        getattr(fusion, mode)()
+        out, attn = fusion(x, t_tok, sub_mask, token_mask)
+        assert out.shape == (2, 4, 8)
+        torch.testing.assert_close(fusion(x, noisy, sub_mask, token_mask)[0], out)
+        torch.testing.assert_close(fusion(x, longer, sub_mask, longer_mask)[0], out)
+    if name.startswith("xattn"):
+        assert attn.shape == (2, 1, 4, 3) and attn[0, :, :, 2].abs().sum() == 0
+        torch.testing.assert_close(attn.sum(-1), torch.ones(2, 1, 4))
+
+
+def test_token_cross_attention_matches_the_equation_by_hand():
+    """Each time step t attends over the slots with its own stretched key K_{l,t} and value V_{l,t}."""
+    torch.manual_seed(0)
+    fusion = build_fusion("xattn_res", 8, 6, text_features="tokens", seq_len=4, dropout=0.0).eval()
+    x, t_tok, sub_mask, token_mask = _token_inputs()
+    out, attn = fusion(x, t_tok, sub_mask, token_mask)
+    text = fusion.mlp1(t_tok, sub_mask, token_mask)  # (N, L, T', D)
+    for n in range(2):
+        for t in range(4):
+            q = x[n, t] @ fusion.w_q.weight.T
+            slots = [l for l in range(3) if sub_mask[n, l]]
+            scores = torch.stack([q @ (text[n, l, t] @ fusion.w_k.weight.T) for l in slots]) / math.sqrt(8)
+            a = scores.softmax(0)
+            mixed = sum(a[i] * (text[n, l, t] @ fusion.w_v.weight.T) for i, l in enumerate(slots))
+            expect = torch.tensor(layer_norm((x[n, t] + mixed).tolist()))
+            torch.testing.assert_close(
+                out[n, t], expect * fusion.norm.weight + fusion.norm.bias, atol=1e-5, rtol=0
+            )
+            torch.testing.assert_close(attn[n, 0, t, slots], a)
+
+
+@pytest.mark.parametrize("name", ["xattn_res", "add"])
+def test_token_fusion_gradients_reach_real_tokens_and_the_stretch_only(name):
+    torch.manual_seed(0)
+    fusion = build_fusion(name, 8, 6, text_features="tokens", seq_len=4, num_heads=1, dropout=0.0)
+    x, t_tok, sub_mask, token_mask = _token_inputs()
+    t_tok.requires_grad_(True)
+    out, _ = fusion(x, t_tok, sub_mask, token_mask)
+    (out * torch.randn_like(out)).sum().backward()
+    real = token_mask & sub_mask[..., None]
+    assert t_tok.grad[real].abs().sum(-1).gt(0).all()
+    assert t_tok.grad[~real].abs().sum() == 0
+    assert fusion.mlp1.stretch.weight.grad[:, :5].abs().sum() > 0
+    assert fusion.mlp1.stretch.weight.grad[:, 5:].abs().sum() == 0  # context positions no text reaches
+
+
+def test_token_fusion_refuses_a_wrong_sequence_length_or_context():
+    fusion = build_fusion("xattn_res", 8, 6, text_features="tokens", seq_len=4, context_length=5)
+    x, t_tok, sub_mask, token_mask = _token_inputs()
+    with pytest.raises(ValueError, match="built for T'=4 backbone time steps but X"):
+        fusion(x[:, :3], t_tok, sub_mask, token_mask)
+    long = torch.cat([t_tok, t_tok], dim=2)
+    with pytest.raises(ValueError, match="more than the context length 5"):
+        fusion(x, long, sub_mask, torch.cat([token_mask, token_mask], dim=2))
+    with pytest.raises(ValueError, match="text_features must be one of"):
+        build_fusion("add", 8, 6, text_features="words")
+    with pytest.raises(ValueError, match="need seq_len"):
+        build_fusion("add", 8, 6, text_features="tokens")

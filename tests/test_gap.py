@@ -3,13 +3,16 @@ multi-part contrastive loss against a hand computation, gradients, prompts, desc
 
 from __future__ import annotations
 
+import ast
 import math
+from pathlib import Path
 
 import pytest
 import torch
 
+import sasi_zoo.models.gap_descriptions as gd
 from sasi_zoo.data.synthetic.grammar import ACTIONS
-from sasi_zoo.data.synthetic.labels import SEQ_LABELS
+from sasi_zoo.data.synthetic.labels import LEMMAS, SEQ_LABELS, process_label
 from sasi_zoo.models import create_model, tiny_config
 from sasi_zoo.models.backbones.base import count_parameters
 from sasi_zoo.models.gap import GAPCTRGCN, PromptVocabulary, multipart_kl_loss
@@ -193,3 +196,43 @@ def test_task_trains_with_text_and_evaluates_without():
     groups = task.param_groups()
     text = {id(p) for p in task.net.text.parameters()}
     assert {id(p) for p in groups[1]["params"]} == text and groups[1]["lr"] == pytest.approx(0.05)
+
+
+def test_descriptions_are_package_data_read_without_the_data_layer():
+    source = Path(gd.__file__)
+    imports = [
+        n for n in ast.walk(ast.parse(source.read_text())) if isinstance(n, (ast.Import, ast.ImportFrom))
+    ]
+    names = [a.name for n in imports for a in n.names] + [
+        n.module or "" for n in imports if isinstance(n, ast.ImportFrom)
+    ]
+    assert not [m for m in names if m.startswith("sasi_zoo.data")]
+    assert len(source.read_text().splitlines()) < 200  # the ~470 lines of texts live in the JSON file
+    pyproject = (source.parents[2] / "pyproject.toml").read_text()
+    assert '[tool.setuptools.package-data]\n"sasi_zoo.models" = ["gap_descriptions.json"]' in pyproject
+    assert source.with_name(gd.DATA_FILE).is_file()
+    # the JSON's lemma table is the data layer's, so matching normalises exactly like proc_label
+    assert gd.load_descriptions()["lemmas"] == LEMMAS
+    for text in ["Walking-Around!", "the man runs / jogs", "sits down on a chair", "Tidies up, quickly"]:
+        words = process_label(text.replace("-", " ").replace("/", " ")).split()
+        assert gd.match_key(text) == " ".join(w for w in words if w not in ("a", "an", "the"))
+
+
+def test_descriptions_give_the_same_outputs_as_the_former_code():
+    """Expected values copied from the Python tables that the JSON file replaced (commit d0a9262)."""
+    assert len(SYNTHETIC) == 36
+    fetch, walking, juggle = class_descriptions(["fetch an object", "walking", "juggle flaming torches"])
+    assert fetch == [
+        "fetch an object", "head looks down at the object, then ahead",
+        "hand reaches down and grasps the object, arm lifts it to the chest", "hip bends forward, then turns",
+        "legs walk to the object, knees bend, then walk back", "fetch", "fetching an object",
+        "fetches an object", "get an object", "go and get something", "retrieve an item",
+    ]  # fmt: skip
+    assert walking == [
+        "walking", "head looks forward", "arms swing at the sides", "hip sways with each step",
+        "legs step forward in turn, feet push off the ground", "walk", "walks", "walk straight",
+        "walking along", "walk along", "walk on", "walk forward", "stroll",
+    ]  # fmt: skip
+    assert juggle[1] == "the head moves as a person does juggle flaming torches"
+    assert lookup("Fetches an object") is SYNTHETIC["fetch_object"]
+    assert describe("martial art").hands == "fists and open hands strike and block"

@@ -182,8 +182,10 @@ def test_task_step_with_ground_truth_sub_actions():
     }
     logits, losses = task.shared_step(batch)
     assert logits.shape == (2, 4) and set(losses) == {"recog", "semantic"}
-    with pytest.raises(FileNotFoundError, match="recipes/segmenter/fact.yaml"):
-        SASITask(
+    # a missing segmenter may still come with a moved run's checkpoint (tests/test_hub.py): a warning, and
+    # without such a checkpoint the first batch fails
+    with pytest.warns(UserWarning, match="recipes/segmenter/fact.yaml"):
+        missing = SASITask(
             model="sasi_ctrgcn",
             model_args=task.hparams.model_args,
             num_classes=4,
@@ -191,6 +193,8 @@ def test_task_step_with_ground_truth_sub_actions():
             label_maps=TINY_LABEL_MAPS,
             segmenter_checkpoint="nowhere.ckpt",
         )
+    with pytest.raises(FileNotFoundError, match="recipes/segmenter/fact.yaml"):
+        missing.shared_step(batch)
     with pytest.raises(ValueError, match="train_min_ratio"):  # uncut sub_labels would leak the future
         SASITask(
             model="sasi_ctrgcn",
@@ -221,3 +225,69 @@ def test_text_lr_ratio_puts_the_text_encoder_in_its_own_group():
     assert {id(p) for p in text["params"]} == {id(p) for p in task.net.labels.parameters()}
     assert text["lr"] == pytest.approx(0.05) and "lr" not in rest
     assert len(rest["params"]) + len(text["params"]) == len(list(task.parameters()))
+
+
+# --- text_features: "pooled" (default) | "tokens" -----------------------------------------------------------
+
+
+def test_pooled_default_is_unchanged():
+    """Golden values computed with the code before ``text_features`` existed (commit d0a9262, same seeds);
+    building with ``text_features="pooled"`` gives the same weights."""
+    torch.manual_seed(0)
+    explicit = create_model("sasi_ctrgcn", **tiny_config("sasi_ctrgcn"), text_features="pooled").state_dict()
+    torch.manual_seed(0)
+    model = create_model("sasi_ctrgcn", **tiny_config("sasi_ctrgcn"))
+    state = model.state_dict()
+    assert list(state) == list(explicit) and all(torch.equal(state[k], explicit[k]) for k in state)
+    x, sub_labels, sub_mask = model.example_inputs(3, 16)
+    torch.manual_seed(1)
+    logits, losses = model.forward_train(x, torch.tensor([0, 1, 3]), sub_labels, sub_mask)
+    expected = [-0.425951, 0.368678, -0.688581, 0.442486, -0.016251, 0.20015]
+    assert logits.flatten()[:6].tolist() == pytest.approx(expected, abs=2e-5)
+    assert float(losses["recog"]) == pytest.approx(1.443753, abs=2e-5)
+    assert float(losses["semantic"]) == pytest.approx(0.793011, abs=2e-5)
+
+
+@pytest.mark.parametrize("fusion", ["xattn_res", "mul_res"])
+def test_token_features_train_and_mask_the_none_slots(fusion):
+    model = tiny(text_features="tokens", num_frames=16, fusion=fusion)
+    assert model.fusion.mlp1.stretch.weight.shape == (4, 77)  # context 77 -> T' = 16 / 4
+    x, sub_labels, sub_mask = inputs(model)
+    logits, losses = model.forward_train(x, torch.tensor([0, 3, 1]), sub_labels, sub_mask)
+    assert logits.shape == (3, 4) and all(torch.isfinite(v) for v in losses.values())
+    sum(losses.values()).backward()
+    assert model.labels.encoder.tower.token_embedding.weight.grad.abs().sum() > 0
+    assert model.fusion.mlp1.stretch.weight.grad.abs().sum() > 0 and model.mlp2[0].weight.grad is not None
+    model.eval()
+    other = sub_labels.clone()
+    other[~sub_mask] = 3  # what a masked slot holds cannot matter
+    with torch.no_grad():
+        torch.testing.assert_close(model(x, other, sub_mask), model(x, sub_labels, sub_mask))
+        _, attn = model.forward_with_attention(x, sub_labels, sub_mask)
+    if fusion == "xattn_res":
+        _, filled = model.fill_empty(sub_labels, sub_mask)  # the empty sample attends to "none"
+        assert attn.shape == (3, 1, 4, 3) and attn[~filled[:, None, None, :].expand_as(attn)].sum() == 0
+
+
+def test_token_features_with_sentence_bert():
+    model = tiny(text_encoder="sbert", text_features="tokens", num_frames=16)
+    x, sub_labels, sub_mask = inputs(model)
+    _, losses = model.forward_train(x, torch.tensor([0, 3, 1]), sub_labels, sub_mask)
+    sum(losses.values()).backward()
+    assert model.labels.encoder.model.embeddings.word_embeddings.weight.grad.abs().sum() > 0
+    with torch.no_grad():
+        assert model.eval()(x, sub_labels, sub_mask).shape == (3, 4)
+
+
+def test_token_features_need_num_frames_text_and_the_built_length():
+    with pytest.raises(ValueError, match="needs num_frames"):
+        tiny(text_features="tokens")
+    with pytest.raises(ValueError, match="needs text_source='text'"):
+        tiny(text_features="tokens", num_frames=16, text_source="onehot")
+    with pytest.raises(ValueError, match="text_features must be one of"):
+        tiny(text_features="words")
+    model = tiny(text_features="tokens", num_frames=16).eval()
+    x, sub_labels, sub_mask = model.example_inputs(batch_size=2, num_frames=32)
+    with pytest.raises(ValueError, match="built for T'=4 backbone time steps but X\\^\\(N\\) has 8"):
+        with torch.no_grad():
+            model(x, sub_labels, sub_mask)

@@ -123,3 +123,94 @@ def test_segmenter_source_never_reads_frames_after_the_observed_prefix(tmp_path,
     for key in ("sub_labels", "sub_mask", "frame_labels"):
         torch.testing.assert_close(a[key], b[key])
     assert (a["frame_labels"][1, 7:] == IGNORE_INDEX).all() and (a["frame_labels"][1, :7] >= 0).all()
+
+
+def _with_unsegmented(tmp_path):
+    """The tiny dataset plus sequences with ``frame_ann: null`` in train.json and val.json; their holistic
+    texts are the classes of the segmented sequences, so each one is also a valid target."""
+    import json
+
+    from data_fixtures import SCRIPTS, ramp_joints, record, write_motion, write_tiny_dataset
+
+    root = write_tiny_dataset(tmp_path)
+    unsegmented = {}
+    for name, first in (("train.json", 900), ("val.json", 950)):
+        path = root / "babel_v1.0_release" / name
+        recs = json.loads(path.read_text())
+        for k, action in enumerate([*SCRIPTS, *SCRIPTS]):
+            rec = record(first + k, 2.0, action, None)
+            write_motion(root / "motion", rec["feat_p"], ramp_joints(60, seed=first + k))
+            recs[str(first + k)] = rec
+            unsegmented[first + k] = action
+        path.write_text(json.dumps(recs))
+    return root, unsegmented
+
+
+@pytest.mark.parametrize(
+    "config",
+    [
+        {"merge_threshold": None},
+        {"merge_threshold": 0.5},
+        {"merge_threshold": 0.8, "merge_method": "embedding"},
+        {"merge_threshold": None, "label_level": "act_cat"},
+    ],
+)
+def test_ground_truth_source_never_holds_the_label_of_an_unsegmented_sequence(tmp_path, config):
+    """Issue 9 item 3: with ``frame_ann: null`` the founding code used the sequence label as the single
+    sub-action, so Table III's ground-truth source fed the holistic target into SASI."""
+    from sasi_zoo.data import BabelDataModule
+
+    root, unsegmented = _with_unsegmented(tmp_path)
+    dm = BabelDataModule(
+        root=str(root), num_frames=16, batch_size=64, random_rot=False, test_ratios=[1.0],
+        cache_dir=str(root / "cache"), **config,
+    )  # fmt: skip
+    dm.setup("fit")
+    maps = dm.label_maps
+    seen = 0
+    for loader in (dm.train_dataloader(), dm.val_dataloader(), *dm.test_dataloader()):
+        for batch in loader:
+            for accuracy in (1.0, 0.4):
+                out = GroundTruthSource(dm.num_sub_actions, accuracy=accuracy)(batch)
+                for i, sid in enumerate(batch["sid"].tolist()):
+                    if sid not in unsegmented:
+                        continue
+                    seen += accuracy == 1.0
+                    action = maps["actions"][int(batch["y"][i])]
+                    given = [
+                        maps["sub_actions"][j] for j in out["sub_labels"][i][out["sub_mask"][i]].tolist()
+                    ]
+                    assert action not in given and given == []
+                    assert (out["frame_labels"][i] == IGNORE_INDEX).all()  # no segmentation is known
+    assert seen == len(unsegmented)  # every unsegmented sequence is still a recognition sample
+
+
+def test_segmenter_skips_unsegmented_sequences(tmp_path):
+    """Their frames are all IGNORE_INDEX; the founding segmenter losses raised on such a sample."""
+    from sasi_zoo.data import BabelDataModule
+    from sasi_zoo.models import tiny_config
+    from sasi_zoo.tasks.segmentation import SegmentationTask, segmented_samples
+
+    root, unsegmented = _with_unsegmented(tmp_path)
+    dm = BabelDataModule(
+        root=str(root), num_frames=16, batch_size=64, random_rot=False, merge_threshold=None,
+        cache_dir=str(root / "cache"),
+    )  # fmt: skip
+    dm.setup("fit")
+    batch = next(iter(dm.train_dataloader()))
+    kept = segmented_samples(batch)
+    keep = [sid not in unsegmented for sid in batch["sid"].tolist()]
+    assert kept["sid"].tolist() == [s for s, k in zip(batch["sid"].tolist(), keep) if k]
+    assert 0 < len(kept["sid"]) < len(batch["sid"]) and kept["x"].shape[0] == len(kept["sid"])
+    only_unsegmented = {k: v[[not k_ for k_ in keep]] for k, v in batch.items()}
+    assert segmented_samples(only_unsegmented) is None
+    cfg = tiny_config("framewise")
+    cfg.pop("num_sub_actions"), cfg.pop("max_sub_actions")
+    torch.manual_seed(0)
+    task = SegmentationTask(
+        model="framewise", model_args=cfg, in_channels=dm.in_channels, num_sub_actions=dm.num_sub_actions,
+        max_sub_actions=dm.max_sub_actions,
+    )  # fmt: skip
+    loss = task.training_step(batch, 0)
+    assert torch.isfinite(loss) and loss > 0
+    assert task.training_step(only_unsegmented, 0) is None

@@ -236,3 +236,40 @@ def test_deterministic_by_seed_and_resumable(tmp_path: Path):
         write_synthetic_babel(a, num_sequences=7, seed=7)
     with pytest.raises(ValueError, match="positive integer"):
         write_synthetic_babel(tmp_path / "d", num_sequences=0)
+
+
+def test_text_classes_name_the_class_of_every_written_label(synth_root: Path):
+    from sasi_zoo.data.synthetic.labels import text_classes
+
+    truth = text_classes()
+    for level, table in (("actions", SEQ_LABELS), ("sub_actions", SUB_LABELS)):
+        owners: dict[str, set[str]] = {}
+        for name, (_, paras) in table.items():
+            for raw in paras:
+                owners.setdefault(process_label(raw), set()).add(name)
+        assert all(len(o) == 1 for o in owners.values())  # no text belongs to two classes of one vocabulary
+        assert {t: next(iter(o)) for t, o in owners.items()} == truth[level]
+    assert truth["sub_actions"]["sit down"] == "sit_down" and truth["actions"]["go for a jog"] == "go_jogging"
+    for split in ("train", "val"):
+        for rec in _load(synth_root, split).values():
+            assert rec["seq_ann"]["labels"][0]["proc_label"] in truth["actions"]
+            for lab in (rec["frame_ann"] or {"labels": []})["labels"]:
+                assert lab["proc_label"] == TRANSITION or lab["proc_label"] in truth["sub_actions"]
+
+
+def test_data_check_scores_label_merging_against_the_generator(synth_root: Path, tmp_path: Path):
+    from sasi_zoo.data import check_dataset
+    from sasi_zoo.data.merge_quality import level_quality
+    from sasi_zoo.data.synthetic.labels import text_classes
+
+    report = check_dataset(synth_root, cache_dir=tmp_path, merge_threshold=None)
+    quality = report.summary["merge_quality"]
+    merging = report.summary["label_merging"]
+    for level in ("actions", "sub_actions"):
+        # merging off: every text its own group, so purity 1 and one group per distinct training text
+        assert quality[level]["purity"] == 1.0
+        assert quality[level]["groups"] == merging[level]["train_texts"]
+        assert quality[level] == level_quality(merging[level]["texts"], text_classes()[level])
+    text = report.format()
+    assert "label merging against the generator's ground truth (train.json occurrences):" in text
+    assert f"  holistic: purity 1.000, {quality['actions']['groups']} groups for" in text

@@ -1,14 +1,27 @@
 """Text branch: CLIP tower (sizes, tokenizer, exact context trimming, weights, offline failure), the
-Sentence-BERT encoder, and the label cache (distinct-label encoding, cached table)."""
+Sentence-BERT encoder, the label cache (distinct-label encoding, cached table), and the recipes' choice of
+encoder (pretrained CLIP in the paper recipes, the offline Sentence-BERT in every recipe that runs here)."""
 
 from __future__ import annotations
 
+from pathlib import Path
+
 import pytest
 import torch
+import yaml
 from safetensors.torch import save_file
 
-from sasi_zoo.models.text.cache import LabelEmbedder
+from sasi_zoo.models.text.cache import LabelEmbedder, text_encoder_from_args
 from sasi_zoo.models.text.clip_text import ClipTextEncoder, resolve_pretrained
+
+RECIPES = Path(__file__).resolve().parents[1] / "recipes"
+TEXT_MODELS = ("sasi_ctrgcn", "sasi_blockgcn", "sasi_protogcn", "gap_ctrgcn")
+OPENAI_CLIP = {
+    "text_encoder": "clip",
+    "text_config": "ViT-B-32",
+    "text_pretrained": "openai",
+    "text_quick_gelu": True,
+}
 
 TINY = {"width": 16, "layers": 2, "heads": 2}
 TEXTS = ["none", "walk", "sit down on a chair very slowly", "raise the right arm", "walk"]
@@ -71,6 +84,50 @@ def test_pretrained_tag_offline_fails_with_instructions(monkeypatch, tmp_path):
         resolve_pretrained("ViT-B-32", "openai")
     with pytest.raises(ValueError, match="unknown pretrained tag"):
         resolve_pretrained("ViT-B-32", "no-such-tag")
+
+
+def _text_recipes(*patterns: str) -> dict[str, dict]:
+    """The model_args of every recipe under ``patterns`` whose model has a text branch."""
+    found = {}
+    for pattern in patterns:
+        for path in sorted(RECIPES.glob(pattern)):
+            init = yaml.safe_load(path.read_text())["model"]["init_args"]
+            if init["model"] in TEXT_MODELS:
+                found[path.relative_to(RECIPES).as_posix()] = init.get("model_args") or {}
+    return found
+
+
+def test_paper_recipes_start_from_openai_clip_and_fail_offline_before_building(monkeypatch, tmp_path):
+    from huggingface_hub import constants
+    from open_clip import transformer
+
+    paper = _text_recipes("*.yaml", "or/*.yaml", "ablations/*.yaml", "official/*.yaml")
+    # Table I rows, their OR variants, Tables III-V (+ Table IV's token-level variant), official GAP
+    assert len(paper) == 4 + 4 * 3 + 14 + 1
+    monkeypatch.setattr(constants, "HF_HUB_OFFLINE", True)
+    monkeypatch.setattr(constants, "HF_HUB_CACHE", str(tmp_path))  # nothing cached
+
+    def no_tower(*args, **kwargs):
+        raise AssertionError("the 63 M-parameter tower was built before the missing weights were noticed")
+
+    monkeypatch.setattr(transformer.TextTransformer, "__init__", no_tower)
+    for recipe, args in paper.items():
+        text = {k: args.get(k) for k in ("text_encoder", "text_config", "text_pretrained", "text_quick_gelu")}
+        assert text == OPENAI_CLIP, recipe
+        with pytest.raises(RuntimeError, match="text_pretrained=/path/to"):
+            text_encoder_from_args("clip", "ViT-B-32", "openai", True, bool(args.get("freeze_text")))
+
+
+def test_recipes_that_run_here_use_the_offline_sentence_bert():
+    runnable = _text_recipes("quick/*.yaml", "quickstart.yaml")
+    assert sorted(runnable) == [
+        "quick/gap_ctrgcn.yaml",
+        "quick/sasi_ctrgcn.yaml",
+        "quick/sasi_ctrgcn_gt.yaml",
+    ]
+    for recipe, args in runnable.items():
+        assert args["text_encoder"] == "sbert" and args["freeze_text"] is True, recipe
+        assert "text_pretrained" not in args and "text_config" not in args, f"{recipe}: CLIP-only settings"
 
 
 def test_sbert_encoder_matches_the_measured_minilm_similarities():

@@ -13,10 +13,12 @@ model:
       backbone_args: {drop_out: 0.0}
       text_encoder: clip
       text_config: ViT-B-32
-      text_pretrained: null
+      text_pretrained: openai
+      text_quick_gelu: true
       freeze_text: false
       text_source: text
       fusion: xattn_res
+      text_features: pooled
       num_heads: 1
       fusion_dropout: 0.1
       semantic_dropout: 0.1
@@ -44,5 +46,7 @@ data:
     num_frames: 500
     use_timestamp: true
     batch_size: 64
+    merge_threshold: 0.8
+    merge_method: evidence
     train_ratio: 1.0
     test_ratios: [1.0]

@@ -16,7 +16,8 @@ model:
       backbone_args: {drop_out: 0.0}
       text_encoder: clip
       text_config: ViT-B-32
-      text_pretrained: null
+      text_pretrained: openai
+      text_quick_gelu: true
       freeze_text: false
       text_source: text
       fusion: xattn_res
@@ -47,5 +48,7 @@ data:
     num_frames: 500
     use_timestamp: true
     batch_size: 64
+    merge_threshold: 0.8
+    merge_method: evidence
     train_ratio: 1.0
     test_ratios: [1.0]

@@ -1,8 +1,9 @@
-# base: recipes/agcn2s.yaml (official settings and their differences are described there)
+# base: recipes/agcn2s.yaml (the shared Table I hyperparameters and the model's settings
+# are described there)
 # Table I, separately trained OR variant: trained and tested on the first 75% of each sequence.
-seed_everything: 0
+seed_everything: 1
 trainer:
-  max_epochs: 50
+  max_epochs: 65
 model:
   class_path: sasi_zoo.tasks.RecognitionTask
   init_args:
@@ -12,10 +13,10 @@ model:
     lr: 0.1
     momentum: 0.9
     nesterov: true
-    weight_decay: 0.0001
+    weight_decay: 0.0004
     lr_schedule: multistep
-    warmup_epochs: 0
-    milestones: [30, 40]
+    warmup_epochs: 5
+    milestones: [35, 55]
     lr_gamma: 0.1
     label_smoothing: 0.0
 data:
@@ -25,5 +26,7 @@ data:
     num_frames: 500
     use_timestamp: true
     batch_size: 64
+    merge_threshold: 0.8
+    merge_method: evidence
     train_ratio: 0.75
     test_ratios: [0.75]

@@ -1,4 +1,5 @@
-# base: recipes/ctrgcn.yaml (official settings and their differences are described there)
+# base: recipes/ctrgcn.yaml (the shared Table I hyperparameters and the model's settings
+# are described there)
 # Table I, separately trained OR variant: trained and tested on the first 75% of each sequence.
 seed_everything: 1
 trainer:
@@ -25,5 +26,7 @@ data:
     num_frames: 500
     use_timestamp: true
     batch_size: 64
+    merge_threshold: 0.8
+    merge_method: evidence
     train_ratio: 0.75
     test_ratios: [0.75]

@@ -1,8 +1,9 @@
-# base: recipes/degcn.yaml (official settings and their differences are described there)
+# base: recipes/degcn.yaml (the shared Table I hyperparameters and the model's settings
+# are described there)
 # Table I, separately trained OR variant: trained and tested on the first 75% of each sequence.
 seed_everything: 1
 trainer:
-  max_epochs: 80
+  max_epochs: 65
 model:
   class_path: sasi_zoo.tasks.RecognitionTask
   init_args:
@@ -13,13 +14,11 @@ model:
     momentum: 0.9
     nesterov: true
     weight_decay: 0.0004
-    lr_schedule: cosine_step
-    cosine_epochs: 60
-    cosine_floor: 0.1
+    lr_schedule: multistep
     warmup_epochs: 5
-    milestones: [35, 60, 75]
+    milestones: [35, 55]
     lr_gamma: 0.1
-    label_smoothing: 0.1
+    label_smoothing: 0.0
 data:
   class_path: sasi_zoo.data.BabelDataModule
   init_args:
@@ -27,5 +26,7 @@ data:
     num_frames: 500
     use_timestamp: true
     batch_size: 64
+    merge_threshold: 0.8
+    merge_method: evidence
     train_ratio: 0.75
     test_ratios: [0.75]

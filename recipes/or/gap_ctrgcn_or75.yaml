@@ -1,8 +1,9 @@
-# base: recipes/gap_ctrgcn.yaml (official settings, text tower and their differences are described there)
+# base: recipes/gap_ctrgcn.yaml (the shared Table I hyperparameters, text tower and GAP's settings are
+# described there)
 # Table I, separately trained OR variant: trained and tested on the first 75% of each sequence.
 seed_everything: 1
 trainer:
-  max_epochs: 110
+  max_epochs: 65
 model:
   class_path: sasi_zoo.tasks.gap.GAPTask
   init_args:
@@ -11,8 +12,8 @@ model:
       drop_out: 0.0
       text_encoder: clip
       text_config: ViT-B-32
-      text_pretrained: null
-      text_quick_gelu: false
+      text_pretrained: openai
+      text_quick_gelu: true
       freeze_text: false
       alpha: 0.8
     text_lr_ratio: 1.0
@@ -20,10 +21,10 @@ model:
     lr: 0.1
     momentum: 0.9
     nesterov: true
-    weight_decay: 0.0005
+    weight_decay: 0.0004
     lr_schedule: multistep
     warmup_epochs: 5
-    milestones: [90, 100]
+    milestones: [35, 55]
     lr_gamma: 0.1
     label_smoothing: 0.0
 data:
@@ -33,5 +34,7 @@ data:
     num_frames: 500
     use_timestamp: true
     batch_size: 64
+    merge_threshold: 0.8
+    merge_method: evidence
     train_ratio: 0.75
     test_ratios: [0.75]

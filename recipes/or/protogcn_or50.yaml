@@ -1,20 +1,23 @@
-# base: recipes/protogcn.yaml (official settings and their differences are described there)
+# base: recipes/protogcn.yaml (the shared Table I hyperparameters and the model's settings
+# are described there)
 # Table I, separately trained OR variant: trained and tested on the first 50% of each sequence.
-seed_everything: 0
+seed_everything: 1
 trainer:
-  max_epochs: 150
+  max_epochs: 65
 model:
   class_path: sasi_zoo.tasks.RecognitionTask
   init_args:
     model: protogcn
     model_args: {num_prototypes: 400, csc_weight: 0.2, drop_out: 0.0}
     optimizer: sgd
-    lr: 0.025
+    lr: 0.1
     momentum: 0.9
     nesterov: true
-    weight_decay: 0.0005
-    lr_schedule: cosine
-    warmup_epochs: 0
+    weight_decay: 0.0004
+    lr_schedule: multistep
+    warmup_epochs: 5
+    milestones: [35, 55]
+    lr_gamma: 0.1
     label_smoothing: 0.0
 data:
   class_path: sasi_zoo.data.BabelDataModule
@@ -22,6 +25,8 @@ data:
     root: data/babel
     num_frames: 500
     use_timestamp: true
-    batch_size: 16
+    batch_size: 64
+    merge_threshold: 0.8
+    merge_method: evidence
     train_ratio: 0.5
     test_ratios: [0.5]

@@ -2,7 +2,7 @@
 # Table I, separately trained OR variant: SASI + ProtoGCN trained and tested on the first 50% of
 # each sequence, with the FACT segmenter trained on the same OR (recipes/segmenter/fact_or50.yaml,
 # which writes runs/segmenter/fact_or50).
-seed_everything: 0
+seed_everything: 1
 trainer:
   max_epochs: 65
 model:
@@ -13,7 +13,8 @@ model:
       backbone_args: {drop_out: 0.0}
       text_encoder: clip
       text_config: ViT-B-32
-      text_pretrained: null
+      text_pretrained: openai
+      text_quick_gelu: true
       freeze_text: false
       text_source: text
       fusion: xattn_res
@@ -44,5 +45,7 @@ data:
     num_frames: 500
     use_timestamp: true
     batch_size: 64
+    merge_threshold: 0.8
+    merge_method: evidence
     train_ratio: 0.5
     test_ratios: [0.5]

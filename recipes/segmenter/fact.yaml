@@ -8,6 +8,8 @@
 # Optimiser: FACT's Adam lr 1e-4, no weight decay, gradient clip 10, one LR step x0.1. Choices for BABEL (not
 # in FACT or SASI): batch of 4 sequences (Breakfast's), 100 epochs with the step at 60 (GTEA: batch 1, 400
 # epochs, step at 250, on 28 videos), best checkpoint by val/f1_50 on the hold-out (FACT: on the test set).
+# Width: hid_dim 512 grows to C + 1 + 128 (rounded up to even) when the sub-action vocabulary C needs it
+# (FACT keeps the class logits in the last C channels; BABEL has hundreds of sub-actions), docs/segmenter.md.
 seed_everything: 0
 trainer:
   max_epochs: 100
@@ -20,7 +22,7 @@ model:
   class_path: sasi_zoo.tasks.segmentation.SegmentationTask
   init_args:
     model: fact
-    model_args: {}
+    model_args: {hid_dim: 512, min_free_channels: 128}
     lr: 0.0001
     weight_decay: 0.0
     lr_decay_epoch: 60

@@ -15,6 +15,7 @@ overrides its root. One PNG per sample, ``<out>/attention_<index>_sid<sid>.png``
 from __future__ import annotations
 
 import argparse
+import sys
 from pathlib import Path
 from typing import Any
 
@@ -150,6 +151,14 @@ def main(argv: list[str]) -> int:
     checkpoint = Path(args.checkpoint)
     if not checkpoint.is_file():
         raise FileNotFoundError(f"checkpoint {checkpoint} does not exist")
+    hparams = torch.load(checkpoint, map_location="cpu", weights_only=True).get("hyper_parameters") or {}
+    if "sub_action_source" not in hparams:
+        print(
+            f"error: {checkpoint} is not a SASI checkpoint (model {hparams.get('model')!r}): attention maps "
+            "need a SASITask checkpoint (recipes/sasi_*.yaml)",
+            file=sys.stderr,
+        )
+        return 2
     task = SASITask.load_from_checkpoint(str(checkpoint), map_location="cpu").eval()
     dm = build_datamodule(find_config(checkpoint, args.config), args.data_root, args.ratio)
     ds = dm.dataset(args.split, args.ratio)

@@ -23,9 +23,10 @@ def _parser() -> argparse.ArgumentParser:
     check.add_argument(
         "--merge-threshold",
         type=float,
-        default=0.8,
+        default=0.5,
         help="Sentence-BERT cosine threshold (negative: no merging)",
     )
+    check.add_argument("--merge-method", default="evidence", choices=["evidence", "embedding"])
     check.add_argument("--text-model", default="all-MiniLM-L6-v2")
     check.add_argument("--cache-dir", default=None)
     return p
@@ -51,6 +52,7 @@ def main(argv: list[str] | None = None) -> int:
         progress=True,
         label_level=args.label_level,
         merge_threshold=threshold,
+        merge_method=args.merge_method,
         text_model=args.text_model,
     )
     print(report.format())

@@ -19,22 +19,28 @@ and ``end_t`` in seconds. Quirks of the real files handled here:
 * ``test.json`` whose label texts are all null: read, ``labeled = False`` (never a training target).
 * ``"transition"`` is read like any label; :mod:`sasi_zoo.data.labels` decides what to do with it.
 
-Bad input (malformed JSON, duplicate sids, non-positive or sub-frame durations, ``end_t < start_t``,
-null label texts in a labelled sequence, wrong field types) raises :class:`BabelDataError` naming file and
-sid, or is recorded in a :class:`ProblemLog` with ``skip_bad=True`` and the sequence is dropped.
+Bad input raises :class:`BabelDataError` naming file and sid, or is recorded in a :class:`ProblemLog` with
+``skip_bad=True`` and the sequence is dropped: malformed or non-UTF-8 JSON (the whole file), a sid repeated in
+the file (the later record), a repeated field, a ``babel_sid`` outside ``[0, 2**63)``, a ``dur`` that is not
+in ``(1/30, MAX_DURATION_S]`` seconds, a ``feat_p`` that could leave the motion root (absolute, ``..``, a NUL
+byte, a backslash), ``end_t < start_t``, null label texts in a labelled sequence, wrong field types.
 """
 
 from __future__ import annotations
 
 import json
 import math
+import re
 from dataclasses import dataclass
-from pathlib import Path
+from pathlib import Path, PurePosixPath
 from typing import Any
 
-from sasi_zoo.data.problems import BabelDataError, ProblemLog
+from sasi_zoo.data.problems import ProblemLog
 
 SOURCE_FPS = 30.0  # BABEL's frame grid (its action-recognition recipe resamples everything to 30 fps)
+MAX_DURATION_S = 3600.0  # longest accepted sequence (BABEL's are minutes); bounds memory and cache size
+MAX_SID = 2**63  # sids are stored as int64
+_DECIMAL = re.compile(r"[0-9]+")
 
 
 @dataclass(frozen=True)
@@ -71,60 +77,118 @@ class _Skip(Exception):
     """Internal: the current sequence was reported as bad and is skipped."""
 
 
-def _load_json(path: Path, log: ProblemLog) -> dict[str, Any]:
-    def no_duplicate_keys(pairs: list[tuple[str, Any]]) -> dict[str, Any]:
-        out: dict[str, Any] = {}
-        for key, value in pairs:
-            if key in out:
-                raise BabelDataError(f"{path}: duplicate key {key!r} (duplicate sid or field)")
+class _Obj(dict):
+    """A JSON object that keeps the first value of a repeated key and remembers the repeated keys."""
+
+    __slots__ = ("duplicates",)
+
+
+def _no_duplicates(pairs: list[tuple[str, Any]]) -> _Obj:
+    out, dups = _Obj(), []
+    for key, value in pairs:
+        if key in out:
+            dups.append(key)
+        else:
             out[key] = value
-        return out
+    out.duplicates = dups
+    return out
+
+
+def _sid_of(key: str) -> int | None:
+    """The sid a record key names (ASCII digits below 2**63), else None."""
+    key = key.strip()
+    return int(key) if len(key) <= 19 and _DECIMAL.fullmatch(key) and int(key) < MAX_SID else None
+
+
+def _repeated_field(record: Any) -> str | None:
+    """The first repeated key anywhere inside a parsed record, else None (iterative: nesting is unbounded)."""
+    stack = [record]
+    while stack:
+        value = stack.pop()
+        if isinstance(value, _Obj) and value.duplicates:
+            return value.duplicates[0]
+        if isinstance(value, dict):
+            stack.extend(value.values())
+        elif isinstance(value, list):
+            stack.extend(value)
+    return None
+
+
+def _load_json(path: Path, log: ProblemLog) -> dict[str, Any]:
+    def whole_file(message: str) -> dict[str, Any]:
+        log.report("malformed_json", str(path), None, message, whole_file=True)
+        return {}
 
     try:
-        with open(path, encoding="utf-8") as f:
-            data = json.load(f, object_pairs_hook=no_duplicate_keys)
+        with open(path, "rb") as f:
+            text = f.read().decode("utf-8")
+        data = json.loads(text, object_pairs_hook=_no_duplicates)
+    except UnicodeDecodeError as e:
+        return whole_file(
+            f"not UTF-8 text (byte {e.object[e.start]:#04x} at offset {e.start}); "
+            "re-download the file or convert it to UTF-8"
+        )
     except json.JSONDecodeError as e:
-        log.report(
-            "malformed_json",
-            str(path),
-            None,
-            f"malformed JSON ({e.msg} at line {e.lineno} column "
-            f"{e.colno}); re-download or regenerate the file",
+        return whole_file(
+            f"malformed JSON ({e.msg} at line {e.lineno} column {e.colno}); "
+            "re-download or regenerate the file"
         )
-        return {}
-    except BabelDataError as e:
-        log.report("duplicate_sid", str(path), None, str(e).split(": ", 1)[1])
-        return {}
+    except (ValueError, RecursionError) as e:  # e.g. an integer of more than 4300 digits, absurd nesting
+        return whole_file(f"malformed JSON ({type(e).__name__}: {str(e)[:200]}); re-download the file")
     if not isinstance(data, dict):
+        return whole_file(f"top level must be an object keyed by sid, got {type(data).__name__}")
+    for key in data.duplicates:
         log.report(
-            "malformed_json",
+            "duplicate_sid",
             str(path),
-            None,
-            f"top level must be an object keyed by sid, got {type(data).__name__}",
+            _sid_of(key),
+            f"key {_short(key)} appears more than once in the file; the later record(s) are dropped",
         )
-        return {}
     return data
 
 
 def _text(value: Any, field: str, path: str, sid: int, log: ProblemLog) -> str | None:
     if value is None or isinstance(value, str):
         return value.strip() if isinstance(value, str) else None
-    log.report("bad_field", path, sid, f"{field} must be a string or null, got {value!r}")
+    log.report("bad_field", path, sid, f"{field} must be a string or null, got {_short(value)}")
     raise _Skip
 
 
 def _time(value: Any, field: str, path: str, sid: int, log: ProblemLog) -> float:
-    if isinstance(value, bool) or not isinstance(value, int | float) or not math.isfinite(value):
-        log.report("bad_field", path, sid, f"{field} must be a finite number of seconds, got {value!r}")
+    try:
+        seconds = float(value) if isinstance(value, int | float) and not isinstance(value, bool) else math.nan
+    except OverflowError:  # an integer beyond the float range
+        seconds = math.nan
+    if not math.isfinite(seconds):
+        log.report("bad_field", path, sid, f"{field} must be a finite number of seconds, got {_short(value)}")
         raise _Skip
-    return float(value)
+    return seconds
+
+
+def _short(value: Any) -> str:
+    text = repr(value)
+    return text if len(text) <= 80 else f"{text[:77]}..."
+
+
+def feat_p_problem(feat_p: str) -> str | None:
+    """Why ``feat_p`` is not a plain relative path inside the motion root (None when it is)."""
+    if "\x00" in feat_p:
+        return "contains a NUL byte"
+    if "\\" in feat_p:
+        return "contains a backslash (use '/')"
+    parts = PurePosixPath(feat_p).parts
+    if feat_p.startswith("/") or (parts and re.fullmatch(r"[A-Za-z]:", parts[0])):
+        return "is absolute"
+    if ".." in parts:
+        return "contains '..'"
+    return None
 
 
 def _parse_label(
     lab: Any, dur: float, framed: bool, path: str, sid: int, log: ProblemLog
 ) -> BabelLabel | None:
     if not isinstance(lab, dict):
-        log.report("bad_field", path, sid, f"a label must be an object, got {lab!r}")
+        log.report("bad_field", path, sid, f"a label must be an object, got {_short(lab)}")
         raise _Skip
     raw = _text(lab.get("raw_label"), "raw_label", path, sid, log)
     proc = _text(lab.get("proc_label"), "proc_label", path, sid, log)
@@ -134,7 +198,7 @@ def _parse_label(
     elif isinstance(cats, list) and all(isinstance(c, str) for c in cats):
         act_cat = tuple(c.strip() for c in cats)
     else:
-        log.report("bad_field", path, sid, f"act_cat must be a list of strings or null, got {cats!r}")
+        log.report("bad_field", path, sid, f"act_cat must be a list of strings or null, got {_short(cats)}")
         raise _Skip
     start, end = 0.0, dur
     if framed:
@@ -158,12 +222,16 @@ def _parse_label(
     return BabelLabel(raw, proc, act_cat, start, end, seg_id if isinstance(seg_id, str) else None)
 
 
+def _as_list(value: Any) -> list:
+    return value if isinstance(value, list) else []
+
+
 def _pick_annotations(rec: dict[str, Any]) -> tuple[Any, Any]:
     """Dense files: ``seq_ann``/``frame_ann``; extra files: the first annotator of ``seq_anns``."""
     if "seq_ann" in rec or "seq_anns" not in rec:
         return rec.get("seq_ann"), rec.get("frame_ann")
-    seq_anns = [a for a in (rec.get("seq_anns") or []) if a]
-    frame_anns = [a for a in (rec.get("frame_anns") or []) if a]
+    seq_anns = [a for a in _as_list(rec.get("seq_anns")) if a]
+    frame_anns = [a for a in _as_list(rec.get("frame_anns")) if a]
     seq = seq_anns[0] if seq_anns else None
     if not frame_anns:
         return seq, None
@@ -173,20 +241,35 @@ def _pick_annotations(rec: dict[str, Any]) -> tuple[Any, Any]:
 
 
 def _parse_sequence(key: str, rec: Any, path: str, log: ProblemLog) -> BabelSequence | None:
-    sid_hint = int(key) if key.strip().isdigit() else None
+    sid_hint = _sid_of(key)
     if not isinstance(rec, dict):
-        log.report("bad_field", path, sid_hint, f"record {key!r} must be an object")
+        log.report("bad_field", path, sid_hint, f"record {_short(key)} must be an object")
         raise _Skip
     sid = rec.get("babel_sid", sid_hint)
-    if isinstance(sid, bool) or not isinstance(sid, int):
-        log.report("bad_field", path, sid_hint, f"babel_sid must be an integer, got {sid!r}")
+    if isinstance(sid, bool) or not isinstance(sid, int) or not 0 <= sid < MAX_SID:
+        log.report(
+            "bad_field", path, sid_hint, f"babel_sid must be an integer in [0, 2**63), got {_short(sid)}"
+        )
         raise _Skip
     if sid_hint is not None and sid != sid_hint:
-        log.report("bad_field", path, sid, f"key {key!r} does not match babel_sid {sid}")
+        log.report("bad_field", path, sid, f"key {_short(key)} does not match babel_sid {sid}")
+        raise _Skip
+    repeated = _repeated_field(rec)
+    if repeated is not None:
+        log.report("bad_field", path, sid, f"field {_short(repeated)} appears twice in the record")
         raise _Skip
     feat_p = rec.get("feat_p")
     if not isinstance(feat_p, str) or not feat_p:
-        log.report("bad_field", path, sid, f"feat_p must be a non-empty path, got {feat_p!r}")
+        log.report("bad_field", path, sid, f"feat_p must be a non-empty path, got {_short(feat_p)}")
+        raise _Skip
+    why = feat_p_problem(feat_p)
+    if why is not None:
+        log.report(
+            "bad_path",
+            path,
+            sid,
+            f"feat_p {_short(feat_p)} {why}: it must be a relative path inside the motion root",
+        )
         raise _Skip
     dur = _time(rec.get("dur"), "dur", path, sid, log)
     if dur <= 0.0:
@@ -195,13 +278,19 @@ def _parse_sequence(key: str, rec: Any, path: str, log: ProblemLog) -> BabelSequ
     if dur < 1.0 / SOURCE_FPS:
         log.report("sub_frame", path, sid, f"dur is {dur} s, shorter than one 30-fps frame")
         raise _Skip
+    if dur > MAX_DURATION_S:
+        log.report("too_long", path, sid, f"dur is {dur} s, longer than the limit of {MAX_DURATION_S:.0f} s")
+        raise _Skip
     seq_ann, frame_ann = _pick_annotations(rec)
     seq_raw = seq_ann.get("labels") if isinstance(seq_ann, dict) else None
     if not isinstance(seq_raw, list) or not seq_raw:
         log.report("bad_field", path, sid, "seq_ann(s) must hold a non-empty 'labels' list")
         raise _Skip
     seq_labels = tuple(lab for lab in (_parse_label(x, dur, False, path, sid, log) for x in seq_raw) if lab)
-    has_frame_ann = isinstance(frame_ann, dict)
+    if frame_ann is not None and not isinstance(frame_ann, dict):
+        log.report("bad_field", path, sid, f"frame_ann(s) must be an object or null, got {_short(frame_ann)}")
+        raise _Skip
+    has_frame_ann = frame_ann is not None
     if has_frame_ann:
         frame_raw = frame_ann.get("labels")
         if not isinstance(frame_raw, list):

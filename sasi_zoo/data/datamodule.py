@@ -22,9 +22,19 @@ from torch.utils.data import DataLoader
 
 from sasi_zoo.core.skeleton import NTU25_JOINT_NAMES, NUM_JOINTS
 from sasi_zoo.data.dataset import BabelDataset
-from sasi_zoo.data.labels import LABEL_LEVELS
+from sasi_zoo.data.label_merging import MERGE_METHODS
+from sasi_zoo.data.labels import DEFAULT_MERGE_METHOD, DEFAULT_MERGE_THRESHOLD, LABEL_LEVELS
 from sasi_zoo.data.motion import TARGET_FPS
-from sasi_zoo.data.prepare import CENTER_JOINT, RELEASE_DIR, SPLIT_CODES, PrepareConfig, Prepared, prepare
+from sasi_zoo.data.prepare import (
+    CENTER_JOINT,
+    RELEASE_DIR,
+    SPLIT_CODES,
+    PrepareConfig,
+    Prepared,
+    empty_splits,
+    prepare,
+)
+from sasi_zoo.data.problems import BabelDataError
 from sasi_zoo.data.samples import OR_POLICIES, observed_length
 from sasi_zoo.data.transforms import RandomRotation
 
@@ -39,6 +49,8 @@ class BabelDataModule(L.LightningDataModule):
         num_classes: keep the top-K holistic classes by training frequency (None: all with ``min_count``).
         min_count: minimum number of training sequences of a kept class.
         merge_threshold: Sentence-BERT cosine threshold for label merging (None: no merging).
+        merge_method: ``"evidence"`` (embeddings plus BABEL's raw/proc labels, ``act_cat`` and temporal
+            order) or ``"embedding"`` (embeddings only); see :mod:`sasi_zoo.data.label_merging`.
         text_model: sentence-transformers name or path used for merging.
         num_frames: fixed length T (nearest-neighbour interpolation).
         use_timestamp: append the timestamp channel (C = 4).
@@ -61,7 +73,8 @@ class BabelDataModule(L.LightningDataModule):
         label_level: str = "proc_label",
         num_classes: int | None = None,
         min_count: int = 1,
-        merge_threshold: float | None = 0.8,
+        merge_threshold: float | None = DEFAULT_MERGE_THRESHOLD,
+        merge_method: str = DEFAULT_MERGE_METHOD,
         text_model: str = "all-MiniLM-L6-v2",
         num_frames: int = 500,
         use_timestamp: bool = True,
@@ -87,6 +100,8 @@ class BabelDataModule(L.LightningDataModule):
         super().__init__()
         if label_level not in LABEL_LEVELS:
             raise ValueError(f"label_level must be one of {LABEL_LEVELS}, got {label_level!r}")
+        if merge_method not in MERGE_METHODS:
+            raise ValueError(f"merge_method must be one of {MERGE_METHODS}, got {merge_method!r}")
         if or_policy not in OR_POLICIES:
             raise ValueError(f"or_policy must be one of {OR_POLICIES}, got {or_policy!r}")
         ratios = [train_ratio, *([val_ratio] if val_ratio is not None else []), *test_ratios]
@@ -103,6 +118,7 @@ class BabelDataModule(L.LightningDataModule):
             num_classes=num_classes,
             min_count=min_count,
             merge_threshold=merge_threshold,
+            merge_method=merge_method,
             text_model=text_model,
             max_sub_actions=max_sub_actions,
             skip_bad=skip_bad,
@@ -136,9 +152,13 @@ class BabelDataModule(L.LightningDataModule):
 
     @cached_property
     def prepared(self) -> Prepared:
-        """The cached preparation (built on first access)."""
+        """The cached preparation (built on first access); an empty train or test split is an error."""
         self._synthesize()
-        return prepare(self.config, self.cache_dir)
+        out = prepare(self.config, self.cache_dir)
+        empty = empty_splits(out, self.config)
+        if empty:  # fail here, not with a division by zero or a silent empty test
+            raise BabelDataError(empty[0])
+        return out
 
     def prepare_data(self) -> None:
         self.prepared  # noqa: B018 - builds the cache once, on rank 0
@@ -205,6 +225,7 @@ class BabelDataModule(L.LightningDataModule):
                 "num_classes": cfg.num_classes,
                 "min_count": cfg.min_count,
                 "merge_threshold": cfg.merge_threshold,
+                "merge_method": cfg.merge_method,
                 "text_model": cfg.text_model,
                 "max_sub_actions": self.max_sub_actions,
             },

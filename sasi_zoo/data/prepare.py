@@ -2,12 +2,17 @@
 
 Inputs are ``<root>/babel_v1.0_release/{train,val,test}.json`` and ``<motion_root>/<feat_p>``. BABEL
 ``val.json`` is our test split (BABEL's test labels are hidden); ``test.json`` is read and validated but never
-used as a target. The class vocabularies come from ``train.json`` only; a ``val.json`` sequence whose
-holistic class is not kept is dropped and counted, and its sub-actions unseen in training are removed from
-``sub_labels`` with their frames set to ``IGNORE_INDEX`` (counted). Joints are centred on the first frame's
+used as a target. The class vocabularies come from ``train.json`` only (:mod:`sasi_zoo.data.label_sets`);
+a ``val.json`` sequence whose holistic text is unseen in training or whose class is not kept is dropped and
+counted, and its sub-actions unseen in training are removed from ``sub_labels`` with their frames set to
+``IGNORE_INDEX`` (counted). A sequence without ``frame_ann`` has no sub-actions and all its frames are
+``IGNORE_INDEX`` (:func:`sequence_texts`). Joints are centred on the first frame's
 spine-mid joint (NTU joint 2, index 1; NTU/CTR-GCN practice; deviation from BABEL's per-frame centring,
 which would erase global translation) and stored as float16 on the 30-fps grid, so one cache serves every
-``num_frames``, observation ratio and OR policy.
+``num_frames``, observation ratio and OR policy (the motion loader bounds coordinates to
+``MAX_ABS_COORD`` metres, so float16 cannot overflow). A ``dur`` that disagrees with the motion's length by
+more than ``max(DUR_TOLERANCE_S, DUR_TOLERANCE_FRACTION * dur)`` is a ``duration_mismatch`` problem: the
+labels would not line up with the motion.
 """
 
 from __future__ import annotations
@@ -15,7 +20,6 @@ from __future__ import annotations
 import os
 import sys
 import warnings
-from collections import Counter
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -24,17 +28,18 @@ import numpy as np
 
 from sasi_zoo.core.batch import IGNORE_INDEX, NONE_TEXT
 from sasi_zoo.core.io import atomic_save_npz, atomic_write_json
-from sasi_zoo.data.babel import BabelSequence, read_babel
-from sasi_zoo.data.cache import cache_key, file_fingerprint, read_json
+from sasi_zoo.data.babel import SOURCE_FPS, BabelSequence, feat_p_problem, read_babel
+from sasi_zoo.data.cache import MEMO_FILE, ContentHashes, cache_key, opened_cache, read_json
+from sasi_zoo.data.label_sets import LEVELS, SequenceTexts, class_maps, count_train, multi_member_groups
 from sasi_zoo.data.labels import (
+    DEFAULT_MERGE_METHOD,
+    DEFAULT_MERGE_THRESHOLD,
     TRANSITION,
-    cached_embeddings,
     frequency_vocab,
-    group_labels,
     label_text,
 )
 from sasi_zoo.data.motion import MotionError, load_motion
-from sasi_zoo.data.problems import BabelDataError, ProblemLog
+from sasi_zoo.data.problems import BabelDataError, ProblemLog, dropped_text
 from sasi_zoo.data.samples import paint_frame_labels, time_to_frame
 
 RELEASE_DIR = "babel_v1.0_release"
@@ -42,6 +47,7 @@ SPLIT_FILES = {"train": "train.json", "test": "val.json"}  # our split -> BABEL 
 HIDDEN_FILE = "test.json"
 SPLIT_CODES = {"train": 0, "test": 1}
 CENTER_JOINT = 1
+DUR_TOLERANCE_S, DUR_TOLERANCE_FRACTION = 0.5, 0.05  # allowed |dur - motion length|
 
 
 @dataclass
@@ -53,7 +59,8 @@ class PrepareConfig:
     label_level: str = "proc_label"
     num_classes: int | None = None
     min_count: int = 1
-    merge_threshold: float | None = 0.8
+    merge_threshold: float | None = DEFAULT_MERGE_THRESHOLD
+    merge_method: str = DEFAULT_MERGE_METHOD
     text_model: str = "all-MiniLM-L6-v2"
     max_sub_actions: int | None = None
     skip_bad: bool = False
@@ -111,12 +118,19 @@ def _read_splits(cfg: PrepareConfig, log: ProblemLog) -> dict[str, list[BabelSeq
     return splits
 
 
-def _texts(
-    seq: BabelSequence, level: str, log: ProblemLog
-) -> tuple[str | None, list[tuple[str, float, float]]]:
-    """Holistic text and the sub-action ``(text, start_t, end_t)`` of one sequence (transition removed)."""
-    holistic = label_text(seq.seq_labels[0], level) if seq.seq_labels else None
-    subs = []
+def sequence_texts(seq: BabelSequence, level: str, log: ProblemLog) -> SequenceTexts:
+    """Holistic and sub-action texts of one sequence ("transition" and label-less segments removed).
+
+    A sequence without ``frame_ann`` has **no** sub-actions: BABEL gives only its sequence label, and
+    using that as its sub-action would put the holistic target into SASI's input (the ground-truth source
+    of Table III). Its frames are ``IGNORE_INDEX`` (no segmentation is known; the segmenter skips it).
+    """
+    holistic = seq.seq_labels[0] if seq.seq_labels else None
+    text = label_text(holistic, level) if holistic else None
+    out = SequenceTexts((text, holistic) if text else None)
+    if not seq.has_frame_ann:
+        log.note("sequences without frame_ann (no sub-actions; frames ignored)")
+        return out
     for lab in seq.frame_labels:
         text = label_text(lab, level)
         if text is None:
@@ -126,22 +140,8 @@ def _texts(
         elif text == NONE_TEXT:
             log.note("frame labels reading 'none' (treated as no label)")
         else:
-            subs.append((text, lab.start_t, lab.end_t))
-    return holistic, subs
-
-
-def _merge_map(
-    cfg: PrepareConfig, texts: dict[str, list], counts: Counter, cache_dir: Path
-) -> dict[str, str]:
-    distinct = sorted(
-        {t for split in texts.values() for h, subs in split if h for t in [h, *(s[0] for s in subs)]}
-        - {TRANSITION}
-    )
-    if cfg.merge_threshold is None or len(distinct) < 2:
-        return {t: t for t in distinct}
-    emb_file = cache_dir / "embeddings" / f"{cache_key({'text_model': cfg.text_model})}.npz"
-    emb = cached_embeddings(distinct, cfg.text_model, emb_file)
-    return group_labels(distinct, emb, cfg.merge_threshold, counts)
+            out.subs.append((text, lab))
+    return out
 
 
 def _progress(items: list, description: str, enabled: bool):
@@ -156,12 +156,11 @@ def _progress(items: list, description: str, enabled: bool):
 def _build(cfg: PrepareConfig, cache_dir: Path, progress: bool) -> Prepared:
     log = ProblemLog(skip_bad=cfg.skip_bad)
     splits = _read_splits(cfg, log)
-    texts = {name: [_texts(seq, cfg.label_level, log) for seq in splits[name]] for name in SPLIT_FILES}
-    raw_counts = Counter(t for h, subs in texts["train"] for t in [h, *(s[0] for s in subs)] if t)
-    merge = _merge_map(cfg, texts, raw_counts, cache_dir)
-    action_counts = Counter(merge[h] for h, _ in texts["train"] if h and h != TRANSITION)
-    # sequences without a holistic text are dropped below and their texts are not in ``merge``
-    sub_counts = Counter(merge[s[0]] for h, subs in texts["train"] if h for s in subs)
+    texts = {name: [sequence_texts(s, cfg.label_level, log) for s in splits[name]] for name in SPLIT_FILES}
+    maps, merging = class_maps(
+        texts["train"], texts["test"], cfg.merge_threshold, cfg.merge_method, cfg.text_model, cache_dir
+    )
+    action_counts, sub_counts = count_train(texts["train"], maps)
     actions = frequency_vocab(action_counts, cfg.num_classes, cfg.min_count)
     sub_actions = [NONE_TEXT, *frequency_vocab(sub_counts, exclude=[NONE_TEXT])]
     action_idx = {a: i for i, a in enumerate(actions)}
@@ -169,8 +168,12 @@ def _build(cfg: PrepareConfig, cache_dir: Path, progress: bool) -> Prepared:
 
     samples: list[_Sample] = []
     jobs = [(name, seq, txt) for name in SPLIT_FILES for seq, txt in zip(splits[name], texts[name])]
-    for name, seq, (holistic, subs) in _progress(jobs, "loading motion", progress):
-        if holistic is None or holistic == TRANSITION or merge[holistic] not in action_idx:
+    for name, seq, txt in _progress(jobs, "loading motion", progress):
+        action = maps["actions"][txt.holistic[0]] if txt.kept else None
+        if txt.kept and action is None:
+            log.note(f"{name} sequences whose holistic label is unseen in training (dropped)")
+            continue
+        if action not in action_idx:
             log.note(f"{name} sequences outside the kept holistic classes (dropped)")
             continue
         try:
@@ -179,10 +182,19 @@ def _build(cfg: PrepareConfig, cache_dir: Path, progress: bool) -> Prepared:
             log.report(e.kind, seq.source, seq.sid, str(e))
             continue
         n = len(joints)
-        spans, ids, starts = [], [], []
-        for text, start_t, end_t in subs:
-            index = sub_idx.get(merge[text])
-            start, end = min(time_to_frame(start_t), n - 1), min(time_to_frame(end_t), n)
+        if abs(seq.duration - n / SOURCE_FPS) > max(DUR_TOLERANCE_S, DUR_TOLERANCE_FRACTION * seq.duration):
+            log.report(
+                "duration_mismatch",
+                seq.source,
+                seq.sid,
+                f"dur is {seq.duration} s but {seq.feat_p} lasts {n / SOURCE_FPS:.2f} s; check that feat_p "
+                "names this sequence's motion file",
+            )
+            continue
+        spans, ids, starts = [] if seq.has_frame_ann else [(0, n, IGNORE_INDEX)], [], []
+        for text, lab in txt.subs:
+            index = sub_idx.get(maps["sub_actions"][text])
+            start, end = min(time_to_frame(lab.start_t), n - 1), min(time_to_frame(lab.end_t), n)
             if index is None:
                 log.note("test sub-actions unseen in training (frames ignored)")
                 spans.append((start, end, IGNORE_INDEX))
@@ -194,14 +206,14 @@ def _build(cfg: PrepareConfig, cache_dir: Path, progress: bool) -> Prepared:
             _Sample(
                 seq.sid,
                 SPLIT_CODES[name],
-                action_idx[merge[holistic]],
+                action_idx[action],
                 joints - joints[0, CENTER_JOINT],
                 paint_frame_labels(n, spans),
                 ids,
                 starts,
             )
         )
-    return _pack(cfg, samples, actions, sub_actions, merge, splits, log)
+    return _pack(cfg, samples, actions, sub_actions, merging, splits, log)
 
 
 def _pack(
@@ -209,7 +221,7 @@ def _pack(
     samples: list[_Sample],
     actions: list[str],
     sub_actions: list[str],
-    merge: dict[str, str],
+    merging: dict[str, Any],
     splits: dict[str, list[BabelSequence]],
     log: ProblemLog,
 ) -> Prepared:
@@ -239,48 +251,46 @@ def _pack(
         "sub_ids": sub_ids,
         "sub_start": sub_start,
     }
-    groups: dict[str, list[str]] = {}
-    for text, name in sorted(merge.items()):
-        groups.setdefault(name, []).append(text)
     summary = {
         "sequences": {name: len(seqs) for name, seqs in splits.items()},
         "samples": {name: int((arrays["split"] == code).sum()) for name, code in SPLIT_CODES.items()},
         "frames_30fps": int(lengths.sum()),
         "seconds": round(float(lengths.sum()) / 30.0, 1),
-        "distinct_texts": len(merge),
-        "merged_groups": len(groups),
         "num_classes": len(actions),
         "num_sub_actions": len(sub_actions),
         "max_sub_actions": width,
         "longest_sub_actions": longest,
         "notes": dict(sorted(log.notes.items())),
         "problem_counts": dict(sorted(log.counts().items())),
-        "label_groups": {k: v for k, v in groups.items() if len(v) > 1},
+        "dropped": log.dropped(),
+        "label_merging": merging,
+        "label_groups": {level: multi_member_groups(merging[level]["texts"]) for level in LEVELS},
     }
     return Prepared(
         arrays, {"actions": actions, "sub_actions": sub_actions}, summary, [str(p) for p in log.problems]
     )
 
 
-def _key_config(cfg: PrepareConfig) -> dict[str, Any]:
+def _key_config(cfg: PrepareConfig, hashes: ContentHashes) -> dict[str, Any]:
     root = Path(cfg.root)
-    files = [file_fingerprint(_split_path(root, f)) for f in [*SPLIT_FILES.values(), HIDDEN_FILE]]
+    files = [hashes.fingerprint(_split_path(root, f)) for f in [*SPLIT_FILES.values(), HIDDEN_FILE]]
     motion = []
     for f in SPLIT_FILES.values():
         path = _split_path(root, f)
         try:
             records = read_json(path)
-        except (OSError, ValueError):
+        except (OSError, ValueError, RecursionError):  # the reader reports the file
             records = {}
         for rec in records.values() if isinstance(records, dict) else []:
             feat = rec.get("feat_p") if isinstance(rec, dict) else None
-            if isinstance(feat, str):
-                motion.append(file_fingerprint(cfg.motion_dir / feat)[1:])
+            if isinstance(feat, str) and feat and feat_p_problem(feat) is None:  # never read outside the root
+                motion.append(hashes.fingerprint(cfg.motion_dir / feat)[1:])
     smplh = cfg.smplh_model or os.environ.get("SASI_ZOO_SMPLH_MODEL")
     return {
         **vars(cfg),
         "smplh_model": smplh,
         "skip_bad": None,  # one cache for both: problems are stored and raised on load unless skipped
+        "label_rules": 2,  # 2: train-only class sets, no sub-actions without frame_ann
         "files": files,
         "motion": cache_key({"m": motion}),
         "motion_dir": str(cfg.motion_dir.resolve()),
@@ -291,36 +301,54 @@ def default_cache_dir(root: str | Path) -> Path:
     return Path(root) / ".sasi_cache"
 
 
+def _open_or_build(cfg: PrepareConfig, cache_root: Path, folder: Path, progress: bool | None) -> Prepared:
+    if (folder / "meta.json").is_file():
+        meta = read_json(folder / "meta.json")
+        with np.load(folder / "samples.npz", allow_pickle=False) as z:
+            arrays = {k: z[k] for k in z.files}
+        maps = read_json(folder / "label_maps.json")
+        return Prepared(arrays, maps, meta["summary"], meta["problems"], folder)
+    progress = sys.stderr.isatty() if progress is None else progress
+    out = _build(cfg, cache_root, progress)
+    atomic_save_npz(folder / "samples.npz", **out.arrays)
+    atomic_write_json(folder / "label_maps.json", out.label_maps)
+    meta = {"config": vars(cfg), "summary": out.summary, "problems": out.problems}
+    atomic_write_json(folder / "meta.json", meta)
+    out.cache_path = folder
+    return out
+
+
 def prepare(
     cfg: PrepareConfig, cache_dir: str | Path | None = None, progress: bool | None = None
 ) -> Prepared:
     """Prepared samples for ``cfg``: loaded from the cache when its key matches, else built and cached."""
     cache_root = Path(cache_dir) if cache_dir else default_cache_dir(cfg.root)
-    folder = cache_root / cache_key(_key_config(cfg))
-    if (folder / "meta.json").is_file():
-        meta = read_json(folder / "meta.json")
-        with np.load(folder / "samples.npz", allow_pickle=False) as z:
-            arrays = {k: z[k] for k in z.files}
-        out = Prepared(
-            arrays, read_json(folder / "label_maps.json"), meta["summary"], meta["problems"], folder
-        )
-    else:
-        progress = sys.stderr.isatty() if progress is None else progress
-        out = _build(cfg, cache_root, progress)
-        atomic_save_npz(folder / "samples.npz", **out.arrays)
-        atomic_write_json(folder / "label_maps.json", out.label_maps)
-        atomic_write_json(
-            folder / "meta.json", {"config": vars(cfg), "summary": out.summary, "problems": out.problems}
-        )
-        out.cache_path = folder
+    with opened_cache(cache_root):
+        hashes = ContentHashes(cache_root / MEMO_FILE)
+        folder = cache_root / cache_key(_key_config(cfg, hashes))
+        hashes.save()
+        out = _open_or_build(cfg, cache_root, folder, progress)
     if out.problems:
         counts = ", ".join(f"{n} {k}" for k, n in out.summary["problem_counts"].items())
         if not cfg.skip_bad:
             raise BabelDataError(
-                f"{out.problems[0]} ({len(out.problems)} bad sequence(s) in all: {counts}; run "
+                f"{out.problems[0]} ({len(out.problems)} problem(s) in all: {counts}; run "
                 "`python -m sasi_zoo data check` to list them, or pass skip_bad=True to skip them)"
             )
-        warnings.warn(
-            f"skipped {len(out.problems)} bad sequence(s) ({counts}); first: {out.problems[0]}", stacklevel=2
-        )
+        dropped = out.summary.get("dropped") or {"sequences": len(out.problems)}
+        warnings.warn(f"skipped {dropped_text(dropped)} ({counts}); first: {out.problems[0]}", stacklevel=2)
     return out
+
+
+def empty_splits(out: Prepared, cfg: PrepareConfig) -> list[str]:
+    """A message for each split without a usable sample: nothing can be trained or tested on it."""
+    messages = []
+    for split, name in SPLIT_FILES.items():
+        if out.summary.get("samples", {}).get(split, 0) == 0:
+            read = out.summary.get("sequences", {}).get(split, 0)
+            messages.append(
+                f"{_split_path(Path(cfg.root), name)}: no usable {split} sample ({read} sequence(s) read, "
+                "none left after dropping bad ones and those outside the kept classes); run "
+                f"`python -m sasi_zoo data check --root {cfg.root}` to see why"
+            )
+    return messages

@@ -108,6 +108,32 @@ def ntu25_hyperformer_layout() -> Layout:
     )
 
 
+# Skeleton-MixFormer's own ``graph/ntu_rgb_d.py`` (1-based): the same 24 bones as CTR-GCN's NTU graph but
+# written root-to-leaf, i.e. reversed, except (2, 21), which both files point from spine-mid to
+# spine-shoulder (so spine-mid is a source with edges to 1 and 21). These are InfoGCN's edges too (GAP's
+# ``graph/ntu_rgb_d.py`` keeps them as ``inward_ori_index_infogcn``).
+NTU25_MIXFORMER_INWARD_1BASED: tuple[tuple[int, int], ...] = (
+    (2, 1), (2, 21), (21, 3), (3, 4), (21, 5), (5, 6), (6, 7), (7, 8), (8, 23), (23, 22), (21, 9),
+    (9, 10), (10, 11), (11, 12), (12, 25), (25, 24), (1, 13), (13, 14), (14, 15), (15, 16), (1, 17),
+    (17, 18), (18, 19), (19, 20),
+)  # fmt: skip
+
+
+def ntu25_mixformer_layout() -> Layout:
+    """NTU-25 with the edge directions of the official Skeleton-MixFormer graph.
+
+    Its binary In / Out patterns are CTR-GCN's Out / In except for the spine-mid -> spine-shoulder bone
+    (the column normalisation then differs as well). Only meant for ``spatial_graph``: spine-mid has two
+    out-edges, so ``parents`` is no skeleton tree and bone features keep using ``ntu25``.
+    """
+    return Layout(
+        name="ntu25_mixformer",
+        num_joints=25,
+        inward=tuple((i - 1, j - 1) for i, j in NTU25_MIXFORMER_INWARD_1BASED),
+        center=20,
+    )
+
+
 def random_graph(
     num_joints: int, num_subsets: int = 8, std: float = 0.02, offset: float = 0.04
 ) -> np.ndarray:

@@ -26,6 +26,12 @@
   holistic actions are separate one-hot classes.
 * ``fusion``: ``xattn_res`` (the paper's), ``xattn``, ``add``, ``mul``, ``mul_res``, ``concat`` (Table IV;
   ``models/fusion/simple.py``).
+* ``text_features``: the fusion's key/value side. ``"pooled"`` (default): one embedding per sub-action
+  slot. ``"tokens"``: the paper's literal reading, the token-level features of each slot's text (context
+  77, padding masked), which ``MLP_1`` stretches to the ``T'`` time steps of ``X^(N)``
+  (``fusion/mlp.py::TokenMLP``); it needs ``num_frames``, the input length ``T`` (the data's
+  ``num_frames``), to size that map, and ``text_source="text"``. The semantic loss uses the pooled
+  embeddings of the same encoder call in both cases.
 * The backbone keeps its own classifier (unused; its parameters are counted in ``count_parameters``
   of the backbone only); its extra loss terms (ProtoGCN's CSC, InfoGCN++'s) are not used: SASI reads
   ``forward_features`` only.
@@ -81,6 +87,8 @@ class SASI(nn.Module):
         prompt: str = "{}",
         text_source: str = "text",
         fusion: str = "xattn_res",
+        text_features: str = "pooled",
+        num_frames: int | None = None,
         num_heads: int = 1,
         mlp_hidden: int | None = None,
         fusion_dropout: float = 0.1,
@@ -106,6 +114,7 @@ class SASI(nn.Module):
         self.lambda_recog = lambda_recog
         self.lambda_semantic = lambda_semantic
         self.freeze_text = freeze_text
+        self.text_features = text_features
 
         self.backbone = create_model(
             backbone, num_classes=num_classes, in_channels=in_channels, **(backbone_args or {})
@@ -117,8 +126,27 @@ class SASI(nn.Module):
         texts = [prompt.format(t) for t in subs + actions]
         self.labels = LabelEmbedder(encoder, texts, source=text_source)
         d_text = encoder.output_dim
+        token_args: dict[str, Any] = {}
+        if text_features == "tokens":
+            if text_source != "text":
+                raise ValueError(
+                    "text_features='tokens' needs text_source='text' (one-hot classes have no tokens)"
+                )
+            if not num_frames:
+                raise ValueError(
+                    "text_features='tokens' needs num_frames, the input length T (data.num_frames), to "
+                    "stretch the text context to the backbone's T' time steps; set model_args.num_frames"
+                )
+            token_args = {"context_length": encoder.context_length, "seq_len": self.output_steps(num_frames)}
         self.fusion = build_fusion(
-            fusion, d, d_text, num_heads=num_heads, mlp_hidden=mlp_hidden, dropout=fusion_dropout
+            fusion,
+            d,
+            d_text,
+            text_features=text_features,
+            num_heads=num_heads,
+            mlp_hidden=mlp_hidden,
+            dropout=fusion_dropout,
+            **token_args,
         )
         self.drop_out = nn.Dropout(drop_out) if drop_out else nn.Identity()
         self.fc = nn.Linear(d, num_classes)
@@ -133,6 +161,20 @@ class SASI(nn.Module):
     def skeleton_tokens(self, x: Tensor) -> Tensor:
         """``X^(N)`` averaged over persons and joints: ``(N, T', D)`` query tokens."""
         return self.backbone.forward_features(x).mean(dim=(1, 4)).transpose(1, 2)
+
+    @torch.no_grad()
+    def output_steps(self, num_frames: int) -> int:
+        """``T'`` of ``X^(N)`` for inputs of ``num_frames`` frames (one eval-mode pass of the backbone)."""
+        was_training = self.backbone.training
+        self.backbone.eval()
+        try:
+            net = self.backbone  # zeros, not example_inputs: drawing random numbers would shift the init
+            x = torch.zeros(
+                1, net.in_channels, net.fixed_num_frames or num_frames, net.num_joints, net.num_persons
+            )
+            return self.skeleton_tokens(x).shape[1]
+        finally:
+            self.backbone.train(was_training)
 
     @staticmethod
     def fill_empty(sub_labels: Tensor, sub_mask: Tensor) -> tuple[Tensor, Tensor]:
@@ -155,9 +197,30 @@ class SASI(nn.Module):
         t_hol = emb[n * l :] if y is not None else None
         return emb[: n * l].reshape(n, l, -1), t_hol
 
-    def classify(self, tokens: Tensor, t_sub: Tensor, sub_mask: Tensor) -> tuple[Tensor, Tensor | None]:
-        """Fusion, average pooling and the linear classifier: ``(logits, attention or None)``."""
-        fused, attn = self.fusion(tokens, t_sub, sub_mask)
+    def embed_label_tokens(
+        self, sub_labels: Tensor, y: Tensor | None = None
+    ) -> tuple[Tensor, Tensor, Tensor, Tensor | None]:
+        """Token features ``(N, L, S, D_text)``, their mask ``(N, L, S)``, the pooled ``T_sub (N, L,
+        D_text)`` and, with ``y``, ``T_hol (N, D_text)``, in one encoder call."""
+        n, l = sub_labels.shape
+        ids = sub_labels.reshape(-1)
+        if y is not None:
+            ids = torch.cat([ids, y + self.num_sub_actions])
+        feats, mask = self.labels.token_features(ids)
+        pooled = self.labels.encoder.pool(feats, mask)
+        t_hol = pooled[n * l :] if y is not None else None
+        per_slot = [t[: n * l].unflatten(0, (n, l)) for t in (feats, mask, pooled)]
+        return per_slot[0], per_slot[1], per_slot[2], t_hol
+
+    def classify(
+        self, tokens: Tensor, t_sub: Tensor, sub_mask: Tensor, token_mask: Tensor | None = None
+    ) -> tuple[Tensor, Tensor | None]:
+        """Fusion, average pooling and the linear classifier: ``(logits, attention or None)``; token-level
+        text comes with its ``token_mask``."""
+        if token_mask is None:
+            fused, attn = self.fusion(tokens, t_sub, sub_mask)
+        else:
+            fused, attn = self.fusion(tokens, t_sub, sub_mask, token_mask)
         return self.fc(self.drop_out(fused.mean(dim=1))), attn
 
     def semantic_loss(self, t_sub: Tensor, sub_mask: Tensor, t_hol: Tensor) -> Tensor:
@@ -170,6 +233,9 @@ class SASI(nn.Module):
         self, x: Tensor, sub_labels: Tensor, sub_mask: Tensor
     ) -> tuple[Tensor, Tensor | None]:
         sub_labels, sub_mask = self.fill_empty(sub_labels, sub_mask)
+        if self.text_features == "tokens":
+            feats, token_mask, _, _ = self.embed_label_tokens(sub_labels)
+            return self.classify(self.skeleton_tokens(x), feats, sub_mask, token_mask)
         t_sub, _ = self.embed_labels(sub_labels)
         return self.classify(self.skeleton_tokens(x), t_sub, sub_mask)
 
@@ -181,8 +247,13 @@ class SASI(nn.Module):
     ) -> tuple[Tensor, dict[str, Tensor]]:
         """Logits and the weighted terms ``{"recog": l1 * CE, "semantic": l2 * L_sem}``."""
         sub_labels, sub_mask = self.fill_empty(sub_labels, sub_mask)
-        t_sub, t_hol = self.embed_labels(sub_labels, y if self.mlp2 is not None else None)
-        logits, _ = self.classify(self.skeleton_tokens(x), t_sub, sub_mask)
+        y_text = y if self.mlp2 is not None else None
+        if self.text_features == "tokens":
+            feats, token_mask, t_sub, t_hol = self.embed_label_tokens(sub_labels, y_text)
+            logits, _ = self.classify(self.skeleton_tokens(x), feats, sub_mask, token_mask)
+        else:
+            t_sub, t_hol = self.embed_labels(sub_labels, y_text)
+            logits, _ = self.classify(self.skeleton_tokens(x), t_sub, sub_mask)
         losses = {"recog": self.lambda_recog * F.cross_entropy(logits, y, label_smoothing=label_smoothing)}
         if self.mlp2 is not None:
             losses["semantic"] = self.lambda_semantic * self.semantic_loss(t_sub, sub_mask, t_hol)

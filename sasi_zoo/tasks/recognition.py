@@ -17,7 +17,10 @@ DataModule's ``num_classes`` and ``in_channels``; everything the task adds is tr
 
 from __future__ import annotations
 
+import os
+import subprocess
 from collections.abc import Sequence
+from datetime import datetime, timezone
 from pathlib import Path
 from typing import Any
 
@@ -26,6 +29,7 @@ import torch
 from lightning.pytorch.utilities import rank_zero_info
 from torch import Tensor, nn
 
+import sasi_zoo
 from sasi_zoo.core.batch import IGNORE_INDEX
 from sasi_zoo.core.io import atomic_write_json
 from sasi_zoo.metrics import recognition_metrics
@@ -42,12 +46,61 @@ def ratio_tag(ratio: float) -> str:
     return f"or{round(float(ratio) * 100)}"
 
 
+class NonFiniteLossError(FloatingPointError):
+    """A loss term became NaN or infinite: the run stops instead of training on it."""
+
+
+def check_finite_losses(losses: dict[str, Tensor], stage: str, task: pl.LightningModule) -> None:
+    """Raise :class:`NonFiniteLossError` naming the stage, epoch, step and every non-finite loss term."""
+    bad = [name for name, value in losses.items() if not bool(torch.isfinite(value.detach()).all())]
+    if bad:
+        values = ", ".join(f"loss_{name}={float(losses[name].detach().float().mean())}" for name in bad)
+        raise NonFiniteLossError(
+            f"{stage} loss is not finite at epoch {task.current_epoch}, global step {task.global_step}: "
+            f"{values} (check the input data for inf/NaN joints, or lower the learning rate)"
+        )
+
+
+def run_provenance(task: pl.LightningModule) -> dict[str, Any]:
+    """What a result depends on besides the weights: the data settings (``datamodule.preprocessing``) and
+    dataset fingerprint, seed, sasi_zoo version and git commit, time, and whether a checkpoint was loaded."""
+    preprocessing = getattr(getattr(task.trainer, "datamodule", None), "preprocessing", None)
+    seed = os.environ.get("PL_GLOBAL_SEED")
+    return {
+        "trained": bool(task.trainer.ckpt_path),
+        "data": preprocessing,
+        "dataset_fingerprint": (preprocessing or {}).get("dataset", {}).get("fingerprint"),
+        "seed": int(seed) if seed is not None else None,
+        "sasi_zoo_version": sasi_zoo.__version__,
+        "git_commit": git_commit(),
+        "time": datetime.now(timezone.utc).isoformat(timespec="seconds"),
+    }
+
+
+def git_commit() -> str | None:
+    """The commit of the sasi_zoo checkout (with ``+dirty`` for local changes), or None outside git."""
+    repo = Path(__file__).resolve().parents[2]
+    try:
+        commit = subprocess.run(
+            ["git", "-C", str(repo), "rev-parse", "HEAD"], capture_output=True, text=True, timeout=10
+        )
+        if commit.returncode != 0:
+            return None
+        status = subprocess.run(
+            ["git", "-C", str(repo), "status", "--porcelain", "--untracked-files=no"],
+            capture_output=True, text=True, timeout=10,
+        )  # fmt: skip
+    except (OSError, subprocess.SubprocessError):
+        return None
+    return commit.stdout.strip() + ("+dirty" if status.stdout.strip() else "")
+
+
 def write_test_results(
     task: pl.LightningModule, results: dict[str, dict[str, float]], summary: str, **extra: Any
 ) -> Path:
-    """Write a task's per-ratio test metrics (and what produced them) as ``test_results.json``, atomically,
-    and log ``summary`` (the task's table of ``results``)."""
-    log_dir = Path(task.trainer.log_dir or task.trainer.default_root_dir)
+    """Write a task's per-ratio test metrics (and what produced them) as ``test_results.json`` in
+    ``task.results_dir``, atomically, and log ``summary`` (the task's table of ``results``)."""
+    log_dir = task.results_dir
     payload = {
         "model": task.hparams.model,
         "model_args": dict(task.hparams.model_args or {}),
@@ -55,6 +108,7 @@ def write_test_results(
         "num_parameters": count_parameters(task.net),
         **extra,
         "checkpoint": str(task.trainer.ckpt_path) if task.trainer.ckpt_path else None,
+        **run_provenance(task),
         "test_ratios": {tag: task._test_ratio_of[tag] for tag in results},
         "metrics": results,
     }
@@ -141,6 +195,7 @@ class RecognitionTask(pl.LightningModule):
 
     def _step(self, batch: dict[str, Tensor], stage: str) -> tuple[Tensor, Tensor]:
         logits, losses = self.shared_step(batch)
+        check_finite_losses(losses, stage, self)
         loss = torch.stack(list(losses.values())).sum()
         n = batch["y"].shape[0]
         on_step = stage == "train"
@@ -172,6 +227,8 @@ class RecognitionTask(pl.LightningModule):
     def on_test_epoch_start(self) -> None:
         self.test_metrics = nn.ModuleDict()
         self._test_ratio_of: dict[str, float] = {}
+        # trainer.log_dir is a collective under DDP: every rank asks here, only rank 0 writes the results
+        self.results_dir = Path(self.trainer.log_dir or self.trainer.default_root_dir)
 
     def test_step(self, batch: dict[str, Tensor], batch_idx: int, dataloader_idx: int = 0) -> None:
         ratios = self._test_ratios()
@@ -191,7 +248,8 @@ class RecognitionTask(pl.LightningModule):
         results: dict[str, dict[str, float]] = {}
         for tag, metrics in self.test_metrics.items():
             values = {name: float(metric.compute()) for name, metric in metrics.items()}
-            values["num_samples"] = int(metrics["top1_macro"].support.sum())
+            with metrics["top1_macro"].sync_context():  # the sum over every rank under DDP
+                values["num_samples"] = int(metrics["top1_macro"].support.sum())
             results[tag] = values
         if self.trainer.is_global_zero:
             self._write_results(results)

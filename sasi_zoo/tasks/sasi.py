@@ -20,7 +20,7 @@ from typing import Any, Literal
 from torch import Tensor, nn
 
 from sasi_zoo.models.registry import create_model
-from sasi_zoo.tasks.recognition import RecognitionTask, lr_ratio_groups
+from sasi_zoo.tasks.recognition import RecognitionTask, format_results, lr_ratio_groups, write_test_results
 from sasi_zoo.tasks.subaction_sources import GroundTruthSource, SegmenterSource
 
 DEFAULT_SEGMENTER = "runs/segmenter/fact"
@@ -101,6 +101,30 @@ class SASITask(RecognitionTask):
         sub = self.sub_action_inputs(batch)
         logits = self.net(batch["x"], sub["sub_labels"], sub["sub_mask"])
         return {"sid": batch["sid"], "ratio": batch["ratio"], "logits": logits, "pred": logits.argmax(dim=1)}
+
+    def sub_action_provenance(self) -> dict[str, Any]:
+        """Where the sub-actions of a result came from: the segmenter checkpoint, or the ground truth with
+        its simulated accuracy (an oracle run, Table III)."""
+        if isinstance(self.sub_actions, SegmenterSource):
+            return {"kind": "segmenter", "checkpoint": self.sub_actions.checkpoint}
+        return {
+            "kind": "ground_truth",
+            "oracle": True,
+            "segmentation_accuracy": self.sub_actions.accuracy,
+            "error_seed": self.sub_actions.seed,
+        }
+
+    def _write_results(self, results: dict[str, dict[str, float]]) -> None:
+        source = self.sub_action_provenance()
+        summary = format_results(results)
+        if source["kind"] == "ground_truth":
+            summary = (
+                "ORACLE RUN: sub-actions from the ground truth at simulated segmentation accuracy "
+                f"{source['segmentation_accuracy']}, not from a segmenter\n{summary}"
+            )
+        write_test_results(
+            self, results, summary, num_classes=self.hparams.num_classes, sub_action_source=source
+        )
 
     def param_groups(self) -> list[dict[str, Any]]:
         if self.hparams.text_lr_ratio == 1.0:

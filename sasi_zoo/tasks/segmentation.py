@@ -22,9 +22,10 @@ import lightning.pytorch as pl
 import torch
 from torch import Tensor, nn
 
+from sasi_zoo.core.batch import IGNORE_INDEX
 from sasi_zoo.metrics.segmentation import SegmentationMetrics
 from sasi_zoo.models.registry import create_model
-from sasi_zoo.tasks.recognition import ratio_tag, write_test_results
+from sasi_zoo.tasks.recognition import check_finite_losses, ratio_tag, write_test_results
 
 FROM_DATA = ("num_sub_actions", "max_sub_actions", "in_channels")
 METRIC_NAMES = ("edit", "f1_10", "f1_25", "f1_50", "frame_acc", "action_acc")
@@ -39,6 +40,20 @@ def build_segmenter(hparams: dict[str, Any]) -> nn.Module:
             f"model_args sets {clash}: these come from the data (linked from the DataModule); remove them"
         )
     return create_model(hparams["model"], **{k: hparams[k] for k in FROM_DATA}, **model_args)
+
+
+def segmented_samples(batch: dict[str, Tensor]) -> dict[str, Tensor] | None:
+    """The samples of ``batch`` with a known segmentation (None when there is none). A sequence without
+    BABEL ``frame_ann`` has every frame ``IGNORE_INDEX`` (``docs/data.md``): it trains no segmenter."""
+    observed = torch.arange(batch["frame_labels"].shape[1], device=batch["valid_len"].device)
+    observed = observed[None, :] < batch["valid_len"][:, None]
+    keep = ((batch["frame_labels"] != IGNORE_INDEX) & observed).any(dim=1)
+    if bool(keep.all()):
+        return batch
+    if not bool(keep.any()):
+        return None
+    rows = keep.shape
+    return {k: v[keep] if isinstance(v, Tensor) and v.shape[:1] == rows else v for k, v in batch.items()}
 
 
 class SegmentationTask(pl.LightningModule):
@@ -78,6 +93,7 @@ class SegmentationTask(pl.LightningModule):
 
     def _step(self, batch: dict[str, Tensor], stage: str) -> tuple[Tensor, Tensor]:
         probs, losses = self.net.forward_train(batch["x"], batch["valid_len"], batch["frame_labels"])
+        check_finite_losses(losses, stage, self)
         loss = torch.stack(list(losses.values())).sum()
         n = batch["x"].shape[0]
         for name, value in losses.items():
@@ -85,10 +101,14 @@ class SegmentationTask(pl.LightningModule):
         self.log(f"{stage}/loss", loss, on_step=stage == "train", on_epoch=True, prog_bar=True, batch_size=n)
         return probs, loss
 
-    def training_step(self, batch: dict[str, Tensor], batch_idx: int) -> Tensor:
-        return self._step(batch, "train")[1]
+    def training_step(self, batch: dict[str, Tensor], batch_idx: int) -> Tensor | None:
+        batch = segmented_samples(batch)
+        return None if batch is None else self._step(batch, "train")[1]
 
     def validation_step(self, batch: dict[str, Tensor], batch_idx: int) -> None:
+        batch = segmented_samples(batch)
+        if batch is None:
+            return
         probs, _ = self._step(batch, "val")
         self.val_metrics.update(probs.argmax(-1), batch["frame_labels"])
 
@@ -102,6 +122,8 @@ class SegmentationTask(pl.LightningModule):
     def on_test_epoch_start(self) -> None:
         self.test_metrics = nn.ModuleDict()
         self._test_ratio_of: dict[str, float] = {}
+        # trainer.log_dir is a collective under DDP: every rank asks here, only rank 0 writes the results
+        self.results_dir = Path(self.trainer.log_dir or self.trainer.default_root_dir)
 
     def test_step(self, batch: dict[str, Tensor], batch_idx: int, dataloader_idx: int = 0) -> None:
         ratios = getattr(getattr(self.trainer, "datamodule", None), "test_ratios", None)
@@ -119,7 +141,8 @@ class SegmentationTask(pl.LightningModule):
             values = {name: float(v) for name, v in metric.compute().items()}
             for name in METRIC_NAMES:
                 self.log(f"test/{name}@{tag}", values[name])
-            values["num_samples"] = int(metric.num_seqs)
+            with metric.sync_context():  # the sum over every rank under DDP
+                values["num_samples"] = int(metric.num_seqs)
             results[tag] = values
         if self.trainer.is_global_zero:
             self._write_results(results)
@@ -164,22 +187,34 @@ def format_results(results: dict[str, dict[str, float]]) -> str:
 
 
 def load_segmenter(checkpoint_path: str | Path) -> nn.Module:
-    """The frozen network of a :class:`SegmentationTask` checkpoint: rebuilt from the stored
-    hyper-parameters, weights loaded strictly, eval mode, ``requires_grad=False``."""
+    """The frozen network of a :class:`SegmentationTask` checkpoint (read with ``weights_only=True``: a
+    crafted pickle is refused, nothing in it runs) or of a segmenter model folder (``config.json`` +
+    ``model.safetensors``): rebuilt from the stored hyper-parameters, weights loaded strictly, eval mode,
+    ``requires_grad=False``."""
+    from sasi_zoo.hub.safe_load import load_checkpoint
+
     path = Path(checkpoint_path)
-    if not path.is_file():
+    if path.is_dir() and (path / "config.json").is_file():
+        from sasi_zoo.hub.artifact import read_artifact
+
+        net = read_artifact(path)
+    elif not path.is_file():
         raise FileNotFoundError(
             f"segmenter checkpoint {path} does not exist (train one with recipes/segmenter/)"
         )
-    ckpt = torch.load(path, map_location="cpu", weights_only=False)
-    hparams = ckpt.get("hyper_parameters") or {}
-    if "model" not in hparams or "num_sub_actions" not in hparams:
-        raise ValueError(
-            f"{path} is not a SegmentationTask checkpoint (its hyper_parameters lack model/num_sub_actions)"
-        )
-    net = build_segmenter(hparams)
-    state = {k[len("net.") :]: v for k, v in ckpt["state_dict"].items() if k.startswith("net.")}
-    net.load_state_dict(state, strict=True)
+    else:
+        ckpt = load_checkpoint(path)
+        hparams = ckpt.get("hyper_parameters") or {}
+        if "model" not in hparams or "num_sub_actions" not in hparams:
+            raise ValueError(
+                f"{path} is not a SegmentationTask checkpoint (its hyper_parameters lack "
+                "model/num_sub_actions)"
+            )
+        net = build_segmenter(hparams)
+        state = {k[len("net.") :]: v for k, v in ckpt["state_dict"].items() if k.startswith("net.")}
+        net.load_state_dict(state, strict=True)
+    if not hasattr(net, "predict_sub_actions"):
+        raise ValueError(f"{path} holds a {type(net).__name__}, not a sub-action segmenter (fact, framewise)")
     net.eval()
     for p in net.parameters():
         p.requires_grad_(False)

@@ -1,11 +1,11 @@
 """Where SASI's sub-action sequence comes from: the frozen segmenter, or ground truth with errors.
 
-* ``SegmenterSource``: the paper's pipeline. A FACT checkpoint (a file, or a run folder: its newest best
-  checkpoint) trained on the same data and split (``python -m sasi_zoo fit recipes/segmenter/fact.yaml``)
-  is loaded with ``sasi_zoo.tasks.segmentation.load_segmenter`` and frozen (``requires_grad=False``;
-  ``predict_sub_actions`` runs it in eval mode whatever the task's mode); ``predict_sub_actions(x,
-  valid_len)`` gives the ordered sub-action labels of the observed prefix ("we use the sub-action label
-  outputs without action boundaries").
+* ``SegmenterSource``: the paper's pipeline. A FACT checkpoint (a file, a segmenter model folder, or a
+  run folder: its newest best checkpoint) trained on the same data and split (``python -m sasi_zoo fit
+  recipes/segmenter/fact.yaml``) is loaded with ``sasi_zoo.tasks.segmentation.load_segmenter`` and
+  frozen (``requires_grad=False``; ``predict_sub_actions`` runs it in eval mode whatever the task's
+  mode); ``predict_sub_actions(x, valid_len)`` gives the ordered sub-action labels of the observed prefix
+  ("we use the sub-action label outputs without action boundaries").
 * ``GroundTruthSource``: Table III. The batch's ground-truth sequence with action-level errors injected by
   ``inject_errors`` so that a chosen fraction of the sub-actions is correctly recognised.
 
@@ -27,7 +27,9 @@ the slots they share.
 
 from __future__ import annotations
 
+import warnings
 from pathlib import Path
+from typing import Any
 
 import torch
 from torch import Tensor, nn
@@ -111,11 +113,12 @@ class GroundTruthSource(nn.Module):
 
 
 def resolve_segmenter_checkpoint(path: str | None) -> Path:
-    """A checkpoint file as given, or in a run folder (``runs/segmenter/fact``) the newest
-    ``*/checkpoints/best-*.ckpt`` (``last.ckpt`` when there is no best one)."""
+    """A checkpoint file or a segmenter model folder (``config.json``) as given, or in a run folder
+    (``runs/segmenter/fact``) the newest ``*/checkpoints/best-*.ckpt`` (``last.ckpt`` when there is no
+    best one)."""
     if path:
         p = Path(path)
-        if p.is_file():
+        if p.is_file() or (p / "config.json").is_file():
             return p
         if p.is_dir():
             for pattern in ("**/best*.ckpt", "**/last.ckpt", "**/*.ckpt"):
@@ -128,10 +131,17 @@ def resolve_segmenter_checkpoint(path: str | None) -> Path:
 
 
 def segmenter_run_frames(checkpoint: Path) -> int | None:
-    """``data.init_args.num_frames`` of the run that wrote ``checkpoint`` (its LightningCLI
-    ``config.yaml``, one or two folders up), or None when there is no such file."""
+    """The frame count the segmenter was trained on: ``preprocessing.num_frames`` of a model folder, or
+    ``data.init_args.num_frames`` of the run that wrote ``checkpoint`` (its LightningCLI ``config.yaml``,
+    one or two folders up); None when neither says."""
+    import json
+
     import yaml
 
+    if (checkpoint / "config.json").is_file():
+        preprocessing = json.loads((checkpoint / "config.json").read_text()).get("preprocessing") or {}
+        frames = preprocessing.get("num_frames")
+        return int(frames) if frames else None
     for folder in (checkpoint.parent, checkpoint.parent.parent):
         config = folder / "config.yaml"
         if config.is_file():
@@ -146,24 +156,72 @@ class SegmenterSource(nn.Module):
 
     When the segmenter was trained on another frame count than the SASI data (``num_frames``, by default
     read from the segmenter run's ``config.yaml``), the input is resampled to it (``segment_prefix``).
+
+    The segmenter's architecture and frame count travel in the state dict (``get_extra_state``, next to
+    its weights ``segmenter.*``), so a SASI checkpoint is complete: when ``checkpoint`` no longer exists (a
+    moved run folder), the source is built from the state dict being loaded; used before that, it fails
+    with the file-not-found message.
     """
 
     def __init__(self, checkpoint: str | None, num_sub_actions: int, num_frames: int | None = None) -> None:
         super().__init__()
-        path = resolve_segmenter_checkpoint(checkpoint)
+        self.num_sub_actions = num_sub_actions
+        self.num_frames = num_frames
+        self.segmenter: nn.Module | None = None
+        try:
+            path = resolve_segmenter_checkpoint(checkpoint)
+        except FileNotFoundError as err:
+            self.checkpoint = str(checkpoint)
+            self._missing = str(err)
+            warnings.warn(
+                f"{err}. Continuing only to load a SASI checkpoint that holds its segmenter; anything else "
+                "fails at the first batch",
+                UserWarning,
+                stacklevel=2,
+            )
+            return
         from sasi_zoo.tasks.segmentation import load_segmenter
 
-        self.segmenter = load_segmenter(path)
         self.checkpoint = str(path)
-        classes = getattr(self.segmenter, "num_sub_actions", None)
-        if classes is not None and int(classes) != num_sub_actions:
+        self._install(load_segmenter(path), num_frames or segmenter_run_frames(path))
+
+    def _install(self, segmenter: nn.Module, num_frames: int | None) -> None:
+        classes = getattr(segmenter, "num_sub_actions", None)
+        if classes is not None and int(classes) != self.num_sub_actions:
             raise ValueError(
-                f"segmenter {path} predicts {classes} sub-action classes but the data has "
-                f"{num_sub_actions}: it was trained on other data or label settings; {SEGMENTER_HELP}"
+                f"segmenter {self.checkpoint} predicts {classes} sub-action classes but the data has "
+                f"{self.num_sub_actions}: it was trained on other data or label settings; {SEGMENTER_HELP}"
             )
-        self.num_frames = num_frames or segmenter_run_frames(path)
-        self.segmenter.requires_grad_(False)
-        self.segmenter.eval()
+        self.segmenter = segmenter.requires_grad_(False).eval()
+        self.num_frames = num_frames
+
+    def get_extra_state(self) -> dict[str, Any]:
+        if self.segmenter is None:
+            raise FileNotFoundError(self._missing)
+        return {
+            "architecture": self.segmenter.model_name,
+            "model_args": dict(self.segmenter.model_args),
+            "num_frames": self.num_frames,
+            "source": self.checkpoint,
+        }
+
+    def set_extra_state(self, state: dict[str, Any]) -> None:
+        """Rebuild the segmenter from a checkpoint's spec when its file was not found (weights load next)."""
+        if self.segmenter is None:
+            from sasi_zoo.models.registry import create_model
+
+            self._install(create_model(state["architecture"], **state["model_args"]), state.get("num_frames"))
+        self.num_frames = state.get("num_frames")
+
+    def _load_from_state_dict(
+        self, state_dict: dict[str, Any], prefix: str, *args: Any, **kwargs: Any
+    ) -> None:
+        key = prefix + "_extra_state"
+        if key not in state_dict and self.segmenter is not None:  # written before the spec was stored
+            state_dict[key] = self.get_extra_state()
+        super()._load_from_state_dict(state_dict, prefix, *args, **kwargs)
 
     def forward(self, batch: dict[str, Tensor]) -> dict[str, Tensor]:
+        if self.segmenter is None:
+            raise FileNotFoundError(self._missing)
         return segment_prefix(self.segmenter, batch["x"], batch["valid_len"], self.num_frames)

@@ -371,3 +371,13 @@ def sample_raw(paraphrases: tuple[str, ...], rng: np.random.Generator) -> str:
     """One paraphrase, the canonical first one most often (weights ``1 / (k + 1)``)."""
     w = 1.0 / np.arange(1, len(paraphrases) + 1)
     return paraphrases[int(rng.choice(len(paraphrases), p=w / w.sum()))]
+
+
+def text_classes() -> dict[str, dict[str, str]]:
+    """The canonical class of every ``proc_label`` the generator writes, per vocabulary:
+    ``{"actions": {text: holistic action}, "sub_actions": {text: primitive}}`` (ground truth for measuring
+    label merging; it is not written into the data)."""
+    return {
+        level: {process_label(raw): name for name, (_, paras) in table.items() for raw in paras}
+        for level, table in (("actions", SEQ_LABELS), ("sub_actions", SUB_LABELS))
+    }

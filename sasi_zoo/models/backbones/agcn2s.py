@@ -48,6 +48,7 @@ from sasi_zoo.models.backbones._stages import (
 from sasi_zoo.models.backbones.base import (
     bn_init,
     conv_init,
+    register_fixed_graph,
     residual_branch,
 )
 from sasi_zoo.models.graph import get_layout, spatial_graph
@@ -80,7 +81,7 @@ class AdaptiveGCN(nn.Module):
         super().__init__()
         k = adjacency.shape[0]
         self.inter_channels = max(1, out_channels // coff_embedding)
-        self.register_buffer("A", adjacency.clone())
+        register_fixed_graph(self, "A", adjacency)
         self.PA = nn.Parameter(torch.full_like(adjacency, 1e-6))
         self.conv_a = nn.ModuleList(nn.Conv2d(in_channels, self.inter_channels, 1) for _ in range(k))
         self.conv_b = nn.ModuleList(nn.Conv2d(in_channels, self.inter_channels, 1) for _ in range(k))

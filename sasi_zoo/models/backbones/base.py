@@ -17,6 +17,8 @@ persons. A backbone is a plain ``nn.Module`` built from JSON-able arguments and 
 
 from __future__ import annotations
 
+from functools import partial
+
 import torch
 import torch.nn.functional as F
 from torch import Tensor, nn
@@ -55,6 +57,32 @@ class SkeletonBackbone(nn.Module):
     ) -> tuple[Tensor, dict[str, Tensor]]:
         logits = self(x)
         return logits, {"ce": F.cross_entropy(logits, y, label_smoothing=label_smoothing)}
+
+
+def register_fixed_graph(module: nn.Module, name: str, graph: Tensor) -> None:
+    """Hold a fixed (non-learnable) graph as a persistent buffer that loading checks.
+
+    The buffer travels in every state dict, and ``load_state_dict`` refuses one whose graph differs from
+    the one this code builds: weights trained on another graph would otherwise give wrong logits without
+    any error (our first Skeleton-MixFormer used CTR-GCN's graph instead of its own, issue 9).
+    """
+    module.register_buffer(name, graph.detach().clone())
+    module.register_load_state_dict_pre_hook(partial(_check_fixed_graph, name=name))
+
+
+def _check_fixed_graph(
+    module: nn.Module, state_dict: dict[str, Tensor], prefix: str, *_: object, name: str
+) -> None:
+    key = prefix + name
+    if key not in state_dict:
+        return  # load_state_dict reports the missing key itself
+    built, given = getattr(module, name), state_dict[key]
+    if given.shape != built.shape or not torch.allclose(given.float().cpu(), built.float().cpu(), atol=1e-6):
+        raise ValueError(
+            f"state dict entry {key!r} holds another fixed graph than the one this code builds (shape "
+            f"{tuple(given.shape)} vs {tuple(built.shape)}): the weights were trained on a different graph; "
+            "build the model with the graph they were trained with, or retrain them"
+        )
 
 
 def check_input(x: Tensor, in_channels: int, num_joints: int) -> None:

@@ -42,6 +42,7 @@ from sasi_zoo.models.backbones.base import (
     conv_init,
     residual_branch,
 )
+from sasi_zoo.models.backbones.ctrgcn_fused import fused_block
 from sasi_zoo.models.graph import get_layout, spatial_graph
 from sasi_zoo.models.registry import register_model
 
@@ -135,7 +136,9 @@ class MultiScaleTCN(nn.Module):
 
 class TCNGCNBlock(GCNTCNBlock):
     """``ReLU(MS-TCN(UnitGCN(x)) + residual(x))``; the residual is none, identity or a strided 1x1 conv
-    + BN."""
+    + BN. ``fused = False`` keeps the module path in eval too (for speed comparisons)."""
+
+    fused: bool = True
 
     def __init__(
         self,
@@ -151,6 +154,14 @@ class TCNGCNBlock(GCNTCNBlock):
             MultiScaleTCN(out_channels, stride=stride),
             residual_branch(in_channels, out_channels, stride, residual),
         )
+        self.stride = stride
+
+    def forward(self, x: Tensor) -> Tensor:
+        """Inference (eval, no autograd) runs the same function in fewer, larger kernels
+        (``ctrgcn_fused.py``, in-place); training and eval with gradients take the module path."""
+        if self.training or not self.fused or torch.is_grad_enabled():
+            return super().forward(x)
+        return fused_block(self, x)
 
 
 class CTRGCN(StagedBackbone):

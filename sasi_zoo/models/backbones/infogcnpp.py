@@ -72,7 +72,13 @@ from torch import Tensor, nn
 from sasi_zoo.models.backbones._resample import resample_frames
 from sasi_zoo.models.backbones._stages import check_graph
 from sasi_zoo.models.backbones.agcn2s import conv_branch_init
-from sasi_zoo.models.backbones.base import SkeletonBackbone, bn_init, check_input, conv_init
+from sasi_zoo.models.backbones.base import (
+    SkeletonBackbone,
+    bn_init,
+    check_input,
+    conv_init,
+    register_fixed_graph,
+)
 from sasi_zoo.models.graph import get_layout, symmetric_normalized_adjacency
 from sasi_zoo.models.registry import register_model
 
@@ -199,7 +205,7 @@ class LatentODE(nn.Module):
 
     def __init__(self, dim: int, adjacency: Tensor) -> None:
         super().__init__()
-        self.register_buffer("A", adjacency.clone())
+        register_fixed_graph(self, "A", adjacency)
         self.conv1 = nn.Conv1d(dim, dim, 1)
         self.conv2 = nn.Conv1d(dim, dim, 1)
         self.proj = nn.Conv1d(dim, dim, 1)

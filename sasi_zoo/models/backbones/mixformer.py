@@ -19,7 +19,13 @@ block-10 output) and a mean-pool + linear head (~ N(0, sqrt(2 / classes)), no dr
   the aggregation map is ``0.5 * attention + (A + A_learn)`` with ``A_learn`` (3, 8, V, V) initialised
   to A and tiled so that channel c uses group ``c mod 8``, contracted as upstream,
   ``y[c, t, w] = sum_v x[c, t, v] map[c, v, w]``; then ECA-style channel reforming
-  ``y + y * sigmoid(conv1d_3(pool(y)))``, BN, residual, ReLU. A is the CTR-GCN 3-subset graph.
+  ``y + y * sigmoid(conv1d_3(pool(y)))``, BN, residual, ReLU. A is the 3-subset ``(I, In, Out)`` graph of
+  the official ``graph/ntu_rgb_d.py`` (``graph.ntu25_mixformer_layout``): CTR-GCN's 24 NTU bones, but 23 of
+  them pointing the other way, so In and Out are roughly CTR-GCN's swapped. On the same weights our
+  network gives the official logits to 1.2e-5 with this graph and 3.9 off with CTR-GCN's (scale 18,
+  random weights, ``benchmarks/mixformer_official_check.py``; 7.3 off with the official trained weights,
+  issue 9). The graph is a checked buffer (``base.register_fixed_graph``): weights trained on another
+  graph are refused at loading.
 * **Temporal MixFormer**: five branches of C/5 channels: two dilated (1, 2) 5x1 convs, max-pool, the
   temporal transformer (per-frame mean / max of the two channel halves, one shared Linear(F, F) + ReLU,
   ``sigmoid(Q_t K_m)`` un-normalised, BN) and sequential holding (per-frame mean and max over (C, V),
@@ -43,6 +49,9 @@ Deviations:
 * Device-agnostic (upstream hard-codes ``.cuda()`` and a CUDA ``A_final`` buffer); the (N, 3, C, V, V)
   aggregation map is never materialised: the attention part is applied per group and the learnable
   topology per ``c mod 8`` group, which is the same sum.
+* The fixed graph ``A`` is a persistent buffer per block (upstream ``A_SE`` is a plain tensor outside the
+  state dict), so official weights load with ``strict=False`` or after adding these keys;
+  ``graph="ntu25"`` selects the official MixFormer edges, any other layout name its own edges.
 * The joint count is a parameter (upstream hard-codes 25 in ``Linear(25, 25)`` and reshapes).
 * ``base_channels``, ``stage_blocks`` and ``num_frames`` are options (official 80, ``[4, 3, 3]``, 64)
   for test-sized versions; ``num_persons`` defaults to 1 (BABEL; the NTU configs use 2).
@@ -57,8 +66,14 @@ from torch import Tensor, nn
 
 from sasi_zoo.models.backbones._resample import resample_frames
 from sasi_zoo.models.backbones._stages import check_graph, person_data_bn
-from sasi_zoo.models.backbones.base import SkeletonBackbone, bn_init, check_input, conv_init
-from sasi_zoo.models.graph import get_layout, spatial_graph
+from sasi_zoo.models.backbones.base import (
+    SkeletonBackbone,
+    bn_init,
+    check_input,
+    conv_init,
+    register_fixed_graph,
+)
+from sasi_zoo.models.graph import get_layout, ntu25_mixformer_layout, spatial_graph
 from sasi_zoo.models.registry import register_model
 
 
@@ -80,7 +95,7 @@ class SpatialMixFormer(nn.Module):
         self.num_subsets = k
         self.groups = groups
         self.out_channels = out_channels
-        self.register_buffer("A", adjacency.clone(), persistent=False)
+        register_fixed_graph(self, "A", adjacency)
         self.A_learn = nn.Parameter(adjacency[:, None].repeat(1, groups, 1, 1))
         self.conv = nn.Conv2d(in_channels, out_channels * k, 1)
         self.att_linear = nn.Linear(v, v)  # upstream Spa_Atten.linear, shared by groups and subsets
@@ -231,7 +246,7 @@ class SkeletonMixFormer(SkeletonBackbone):
         drop_out: float = 0.0,
     ) -> None:
         super().__init__()
-        layout = get_layout(graph)
+        layout = ntu25_mixformer_layout() if graph == "ntu25" else get_layout(graph)
         check_graph(num_joints, layout.num_joints, graph)
         if len(stage_blocks) != 3 or min(stage_blocks) < 1:
             raise ValueError(f"stage_blocks must give three stages of >= 1 block, got {list(stage_blocks)}")

@@ -44,7 +44,7 @@ from sasi_zoo.models.backbones._stages import (
     check_graph,
     shared_data_bn,
 )
-from sasi_zoo.models.backbones.base import SkeletonBackbone, check_input
+from sasi_zoo.models.backbones.base import SkeletonBackbone, check_input, register_fixed_graph
 from sasi_zoo.models.graph import get_layout, stgcn_graph
 from sasi_zoo.models.registry import register_model
 
@@ -132,7 +132,7 @@ class STGCN(SkeletonBackbone):
         self.in_channels = in_channels
         self.num_joints = num_joints
         self.num_persons = num_persons
-        self.register_buffer("A", torch.from_numpy(stgcn_graph(layout, strategy)))
+        register_fixed_graph(self, "A", torch.from_numpy(stgcn_graph(layout, strategy)))
         k = self.A.shape[0]
 
         self.data_bn = nn.BatchNorm1d(in_channels * num_joints)

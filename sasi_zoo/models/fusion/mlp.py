@@ -12,10 +12,18 @@ taken over the real (unmasked) slots only, so that the amount of ``"none"`` padd
 the observation ratio, does not shift them. The paper's "stretching the context length to match the
 sequence length dimension of X^(N)" is met by the attention: its output has the query's sequence length
 ``T'`` (see ``cross_attention.py``).
+
+``TokenMLP`` is the paper's literal reading (SASI ``text_features="tokens"``): ``T_sub`` holds the
+token-level features of each slot's text ``(N, L, S, D_text)`` (context ``S <= 77``); the same two blocks
+act on the feature axis of every real token (batch-norm statistics over the real tokens of the real
+slots), padding tokens are set to zero, and a learned ``Linear(77 -> T')`` over the context axis
+stretches each slot's 77 positions to the ``T'`` time steps of ``X^(N)``: ``(N, L, T', D)``. Texts shorter
+than 77 use the first ``S`` columns of that map, which is exactly the 77-long map on zero padding.
 """
 
 from __future__ import annotations
 
+import torch
 from torch import Tensor, nn
 
 
@@ -45,6 +53,39 @@ class SubActionMLP(nn.Module):
         out = t_sub.new_zeros(*sub_mask.shape, self.out_dim)
         out[use] = self.net(t_sub[use])
         return out * sub_mask.unsqueeze(-1).to(out.dtype)
+
+
+class TokenMLP(nn.Module):
+    """``MLP_1`` on token features, then the context axis stretched to ``seq_len`` (see the module doc)."""
+
+    def __init__(
+        self,
+        in_dim: int,
+        out_dim: int,
+        context_length: int,
+        seq_len: int,
+        hidden_dim: int | None = None,
+        dropout: float = 0.1,
+    ) -> None:
+        super().__init__()
+        self.features = SubActionMLP(in_dim, out_dim, hidden_dim, dropout)
+        self.stretch = nn.Linear(context_length, seq_len)
+        self.out_dim = out_dim
+
+    def forward(self, t_tok: Tensor, sub_mask: Tensor, token_mask: Tensor) -> Tensor:
+        """``(N, L, S, D_text), (N, L), (N, L, S) bool -> (N, L, T', out_dim)``; masked slots are zero."""
+        n, l, s, _ = t_tok.shape
+        context = self.stretch.in_features
+        if s > context:
+            raise ValueError(f"sub-action texts have {s} tokens, more than the context length {context}")
+        real = token_mask & sub_mask.unsqueeze(-1)
+        h = self.features(t_tok.reshape(n * l, s, -1), real.reshape(n * l, s)).reshape(n, l, s, -1)
+        out = torch.einsum("nlsd,ts->nltd", h, self.stretch.weight[:, :s]) + self.stretch.bias[:, None]
+        return out * sub_mask.reshape(n, l, 1, 1).to(out.dtype)
+
+    @property
+    def seq_len(self) -> int:
+        return self.stretch.out_features
 
 
 def masked_mean(t: Tensor, mask: Tensor) -> Tensor:

@@ -28,6 +28,14 @@ Deviations, all documented:
   (the dataset mean, hard-coded per dataset in the official code) is given.
 * A batch of ``N`` sequences is a Python loop over cropped sequences (the official batch is a loop of
   single videos too); losses are averaged over blocks, then over sequences.
+* **Width for large vocabularies**: FACT's block outputs are ``hid_dim`` wide and their last ``C`` (frames)
+  or ``C + 1`` (tokens) channels are the class logits, the rest being features (``process_feature``); the
+  official configurations keep ``hid_dim = 512`` for at most 97 classes (EPIC verbs), i.e. >= 400 feature
+  channels. BABEL has many hundreds of sub-actions, so the width used is
+  ``fact_width(hid_dim, C, min_free_channels) = max(hid_dim, C + 1 + min_free_channels)``, rounded up to even
+  (the TDU block's BiGRU halves it): the configured ``hid_dim`` whenever it leaves ``min_free_channels``
+  (default 128, the branch width ``f_dim = a_dim`` of GTEA) feature channels besides the token logits,
+  else just wide enough to. With ``hid_dim = 512`` that is the official width up to ``C = 383``.
 """
 
 from __future__ import annotations
@@ -46,6 +54,14 @@ from sasi_zoo.models.segmenters.fact_blocks import (
 from sasi_zoo.models.segmenters.fact_losses import SegTargets, auto_null_weight, block_losses
 from sasi_zoo.models.segmenters.matching import hungarian, matching_cost
 from sasi_zoo.models.segmenters.segmenter_base import FrameSegmenter
+
+
+def fact_width(hid_dim: int, num_sub_actions: int, min_free_channels: int = 128) -> int:
+    """Block width: ``hid_dim``, or ``C + 1 + min_free_channels`` (rounded up to even) when that is wider."""
+    if min_free_channels < 1:
+        raise ValueError(f"min_free_channels must be >= 1, got {min_free_channels}")
+    need = num_sub_actions + 1 + min_free_channels
+    return hid_dim if hid_dim >= need else need + need % 2
 
 
 class FACT(FrameSegmenter):
@@ -85,6 +101,7 @@ class FACT(FrameSegmenter):
         null_weight: float = -1.0,
         avg_segments: float | None = None,
         smooth_weight: float = 5.0,
+        min_free_channels: int = 128,
     ) -> None:
         super().__init__(
             num_sub_actions,
@@ -103,11 +120,10 @@ class FACT(FrameSegmenter):
         c = num_sub_actions
         if not blocks or blocks[0] != "i" or set(blocks[1:]) - {"u", "U"}:
             raise ValueError(f"blocks must be 'i' followed by 'u'/'U' (e.g. 'iuU'), got {blocks!r}")
-        if hid_dim <= c + 1 or a_dim > hid_dim:
-            raise ValueError(
-                f"hid_dim={hid_dim} must exceed num_sub_actions + 1 = {c + 1} (its last channels are the "
-                f"class logits) and be >= a_dim={a_dim}; raise hid_dim"
-            )
+        hid_dim = fact_width(hid_dim, c, min_free_channels)
+        if a_dim > hid_dim:
+            raise ValueError(f"a_dim={a_dim} must not exceed hid_dim={hid_dim}; raise hid_dim or lower a_dim")
+        self.hid_dim = hid_dim
         self.blocks_kind = blocks
         self.num_tokens = num_tokens or max_sub_actions
         self.token_background = token_background
@@ -190,6 +206,7 @@ _TINY = dict(
     a_layers=1,
     a_nhead=2,
     update_f_layers=2,
+    min_free_channels=1,  # hid_dim 16 for up to 14 classes, as before the width rule
 )
 
 

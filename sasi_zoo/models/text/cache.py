@@ -13,6 +13,10 @@ all), so ``LabelEmbedder``
   load). Staleness is tracked by the calls, not by ``train()``: Lightning restores module modes by
   setting ``.training`` directly, without calling ``train()``.
 
+``token_features`` is the same for the token-level features of SASI's ``text_features="tokens"``:
+``(*shape, S, D)`` features and the ``(*shape, S)`` mask of real tokens, ``S`` the longest label of the
+call (the table: of the vocabulary), padded with zeros and False.
+
 ``source="onehot"`` is the "w/o text retrieval" ablation (Table V): no label text, no tokenizer; the
 class index as a one-hot vector is mapped by a learned linear embedding (``nn.Embedding``, the same
 map) to one input position of the encoder and encoded by its transformer and final norm.
@@ -23,6 +27,7 @@ from __future__ import annotations
 from typing import Any
 
 import torch
+import torch.nn.functional as F
 from torch import Tensor, nn
 
 from sasi_zoo.models.text.base import TextEncoder
@@ -74,6 +79,7 @@ class LabelEmbedder(nn.Module):
         self.source = source
         self.vocab_size = len(texts)
         self.output_dim = encoder.output_dim
+        self.texts = list(texts)
         self._token_keys: list[str] = []
         if source == "text":
             for key, value in encoder.tokenize(list(texts)).items():
@@ -82,6 +88,8 @@ class LabelEmbedder(nn.Module):
         else:
             self.onehot = nn.Embedding(len(texts), encoder.embed_width)
         self._table: Tensor | None = None
+        self._token_table: tuple[Tensor, Tensor] | None = None
+        self._context_checked = False
 
     @property
     def frozen(self) -> bool:
@@ -108,19 +116,73 @@ class LabelEmbedder(nn.Module):
                 self.encoder.train(was_training)
         return self._table
 
+    def _vocab_tokens(self, ids: Tensor) -> tuple[Tensor, Tensor]:
+        tokens = {k: getattr(self, f"tokens_{k}") for k in self._token_keys}
+        return self.encoder.encode_tokens(self.encoder.select(tokens, ids))
+
+    def token_table(self) -> tuple[Tensor, Tensor]:
+        """Token features and masks of the whole vocabulary (as ``table``), padded to its longest label."""
+        device = self.encoder_device()
+        if self._token_table is None or self._token_table[0].device != device:
+            ids = torch.arange(self.vocab_size, device=device)
+            was_training = self.encoder.training
+            self.encoder.eval()
+            try:
+                with torch.no_grad():
+                    chunks = [self._vocab_tokens(c) for c in ids.split(TABLE_CHUNK)]
+            finally:
+                self.encoder.train(was_training)
+            s = max(f.shape[1] for f, _ in chunks)
+            feats = torch.cat([F.pad(f, (0, 0, 0, s - f.shape[1])) for f, _ in chunks])
+            masks = torch.cat([F.pad(m, (0, s - m.shape[1])) for _, m in chunks])
+            self._token_table = feats, masks
+        return self._token_table
+
+    def token_features(self, labels: Tensor) -> tuple[Tensor, Tensor]:
+        """Token-level features ``(*shape, S, D)`` and real-token mask ``(*shape, S)`` of ``labels``."""
+        if self.source != "text":
+            raise ValueError(
+                "token-level text features need text_source='text' (one-hot classes have no tokens)"
+            )
+        self._check_range(labels)
+        if not self._context_checked:
+            self._check_context()
+            self._context_checked = True
+        if not self.training or self.frozen:
+            feats, masks = self.token_table()
+            return feats[labels], masks[labels]
+        self._table = self._token_table = None  # a training step changes the weights
+        uniq, inverse = labels.unique(return_inverse=True)
+        feats, masks = self._vocab_tokens(uniq)
+        return feats[inverse], masks[inverse]
+
+    def _check_context(self) -> None:
+        tokens = {k: getattr(self, f"tokens_{k}") for k in self._token_keys}
+        lengths = self.encoder.num_tokens(tokens)
+        limit = self.encoder.context_length
+        if int(lengths.max()) > limit:
+            i = int(lengths.argmax())
+            raise ValueError(
+                f"label text {self.texts[i]!r} has {int(lengths[i])} tokens, more than the context length "
+                f"{limit} of token-level text features; shorten the label or use text_features='pooled'"
+            )
+
+    def _check_range(self, labels: Tensor) -> None:
+        if labels.numel() and (int(labels.min()) < 0 or int(labels.max()) >= self.vocab_size):
+            low, high = int(labels.min()), int(labels.max())
+            raise IndexError(f"label index out of range [0, {self.vocab_size}): got {low}..{high}")
+
     def encoder_device(self) -> torch.device:
         return next(self.parameters()).device
 
     def forward(self, labels: Tensor) -> Tensor:
-        if labels.numel() and (int(labels.min()) < 0 or int(labels.max()) >= self.vocab_size):
-            low, high = int(labels.min()), int(labels.max())
-            raise IndexError(f"label index out of range [0, {self.vocab_size}): got {low}..{high}")
+        self._check_range(labels)
         if not self.training or self.frozen:
             return self.table()[labels]
-        self._table = None  # a training step changes the weights: the table is stale from here on
+        self._table = self._token_table = None  # a training step changes the weights: the tables are stale
         uniq, inverse = labels.unique(return_inverse=True)
         return self.encode_ids(uniq)[inverse]
 
     def _load_from_state_dict(self, *args: Any, **kwargs: Any) -> None:
-        self._table = None
+        self._table = self._token_table = None
         super()._load_from_state_dict(*args, **kwargs)

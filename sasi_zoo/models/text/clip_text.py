@@ -9,7 +9,10 @@ pooled at the end-of-text token and projected (``text_projection``) as CLIP's ``
 * the context can be trimmed to the longest label of a batch (exact: the causal mask means no token
   attends to later ones, and the embedding is read at the EOT token, so padding after the EOT never
   changes it; ``tests/test_text_encoders.py`` checks the equality), and
-* input embeddings can replace ``E(t)`` (``encode_embeds``, the one-hot ablation of Table V).
+* input embeddings can replace ``E(t)`` (``encode_embeds``, the one-hot ablation of Table V), and
+* the token-level features ``Norm(Transformer(E(t)))`` projected by ``text_projection`` can be read for
+  every token up to the EOT (``encode_tokens``, SASI's ``text_features="tokens"``; the EOT token's is the
+  pooled embedding; tokens after the EOT are padding and masked).
 
 Sizes: ``config="ViT-B-32"`` reads open_clip's bundled ``ViT-B-32`` text config (width 512, 12 layers,
 8 heads, context 77, vocabulary 49,408, projection to 512: 63,428,096 parameters); a dict such as
@@ -190,15 +193,33 @@ class ClipTextEncoder(TextEncoder):
         ids = tokens["tokens"]
         return self._transform(self.tower.token_embedding(ids), ids.argmax(dim=-1))
 
+    def encode_tokens(self, tokens: dict[str, Tensor]) -> tuple[Tensor, Tensor]:
+        """Projected features of every token ``(K, S, output_dim)``, real up to and including the EOT."""
+        ids = tokens["tokens"]
+        x = self._hidden(self.tower.token_embedding(ids))
+        real = self.num_tokens(tokens)[:, None] > torch.arange(ids.shape[1], device=ids.device)
+        return x @ self.tower.text_projection, real
+
+    def pool(self, features: Tensor, mask: Tensor) -> Tensor:
+        """The EOT token's feature (the last real one)."""
+        return features[torch.arange(features.shape[0], device=features.device), mask.sum(dim=1) - 1]
+
+    def num_tokens(self, tokens: dict[str, Tensor]) -> Tensor:
+        return tokens["tokens"].argmax(dim=-1) + 1  # the EOT has the largest id
+
     def encode_embeds(self, embeds: Tensor) -> Tensor:
         """Encode ``(K, S, width)`` input embeddings, read at the last position (the EOT's role)."""
         last = torch.full((embeds.shape[0],), embeds.shape[1] - 1, dtype=torch.long, device=embeds.device)
         return self._transform(embeds, last)
 
-    def _transform(self, x: Tensor, pool_index: Tensor) -> Tensor:
+    def _hidden(self, x: Tensor) -> Tensor:
+        """``Norm(Transformer(x + pos))`` of input embeddings ``(K, S, width)``, causal."""
         s = x.shape[1]
         x = x + self.tower.positional_embedding[:s]
         x = self.tower.transformer(x, attn_mask=self.tower.attn_mask[:s, :s])
-        x = self.tower.ln_final(x)
+        return self.tower.ln_final(x)
+
+    def _transform(self, x: Tensor, pool_index: Tensor) -> Tensor:
+        x = self._hidden(x)
         pooled = x[torch.arange(x.shape[0], device=x.device), pool_index]
         return pooled @ self.tower.text_projection

@@ -5,6 +5,9 @@ copy of sentence-transformers/all-MiniLM-L6-v2 (6 layers, width 384, 22.7 M para
 ``transformers`` (``AutoTokenizer``/``AutoModel``). The embedding is sentence-transformers' recipe: the
 mean of the last hidden states over the attention mask, L2-normalised. It is the model the data issue
 uses to merge BABEL labels, so this choice shares one language space with the label merging.
+Token-level features (``encode_tokens``, SASI's ``text_features="tokens"``) are the last hidden states
+with the attention mask as the mask of real tokens ([CLS] ... [SEP]; padding is masked in the encoder's
+attention too, so it changes no real token's feature).
 """
 
 from __future__ import annotations
@@ -49,6 +52,16 @@ class SbertTextEncoder(TextEncoder):
     def encode(self, tokens: dict[str, Tensor]) -> Tensor:
         hidden = self.model(input_ids=tokens["input_ids"], attention_mask=tokens["attention_mask"])[0]
         return self._pool(hidden, tokens["attention_mask"])
+
+    def encode_tokens(self, tokens: dict[str, Tensor]) -> tuple[Tensor, Tensor]:
+        hidden = self.model(input_ids=tokens["input_ids"], attention_mask=tokens["attention_mask"])[0]
+        return hidden, tokens["attention_mask"].bool()
+
+    def pool(self, features: Tensor, mask: Tensor) -> Tensor:
+        return self._pool(features, mask)
+
+    def num_tokens(self, tokens: dict[str, Tensor]) -> Tensor:
+        return tokens["attention_mask"].sum(dim=1)
 
     def encode_embeds(self, embeds: Tensor) -> Tensor:
         mask = torch.ones(embeds.shape[:2], dtype=torch.long, device=embeds.device)

@@ -1,0 +1,38 @@
+# Official schedule of ctrgcn (its own published hyperparameters), kept beside the Table I row
+# recipes/ctrgcn.yaml, which uses the paper's one shared set instead. Trained on 100% of each
+# sequence, tested at OR 25/50/75/100; for an OR variant add --data.train_ratio R --data.test_ratios [R].
+# CTR-GCN (Chen et al., ICCV 2021), joint stream; 1,446,522 parameters at 60 classes, 3 channels, 1 person.
+# Official NTU config (Uason-Chen/CTR-GCN config/nturgbd-cross-subject/default.yaml): SGD lr 0.1 (nesterov,
+# momentum 0.9, weight decay 4e-4 on every parameter), linear warm-up 5 epochs, steps [35, 55] x0.1,
+# 65 epochs, batch 64, plain CE, no dropout. Upstream crops/resizes to T = 64; following the SASI paper we use
+# T = 500 frames of BABEL with the timestamp channel (C = 4).
+# Usage: python -m sasi_zoo fit recipes/official/ctrgcn.yaml --data.root /path/to/babel
+seed_everything: 1
+trainer:
+  max_epochs: 65
+model:
+  class_path: sasi_zoo.tasks.RecognitionTask
+  init_args:
+    model: ctrgcn
+    model_args: {drop_out: 0.0}
+    optimizer: sgd
+    lr: 0.1
+    momentum: 0.9
+    nesterov: true
+    weight_decay: 0.0004
+    lr_schedule: multistep
+    warmup_epochs: 5
+    milestones: [35, 55]
+    lr_gamma: 0.1
+    label_smoothing: 0.0
+data:
+  class_path: sasi_zoo.data.BabelDataModule
+  init_args:
+    root: data/babel
+    num_frames: 500
+    use_timestamp: true
+    batch_size: 64
+    merge_threshold: 0.8
+    merge_method: evidence
+    train_ratio: 1.0
+    test_ratios: [0.25, 0.5, 0.75, 1.0]

@@ -1,0 +1,57 @@
+"""The bench's markdown table and console summary from its JSON payload."""
+
+from __future__ import annotations
+
+from typing import Any
+
+
+def _f(value: float | None, fmt: str) -> str:
+    return "-" if value is None else format(value, fmt)
+
+
+def markdown(payload: dict[str, Any]) -> str:
+    m = payload["machine"]
+    lines = [
+        "# bench",
+        "",
+        f"{m['cpu']['model']} ({', '.join(m['cpu']['flags'])}), {m['threads']} threads, "
+        f"device {m['device']}, "
+        f"torch {m['torch']}, load average {m['load_average']} at the start; median of {payload['repeats']} "
+        f"round-robin runs after {payload['warmup']} warm-up; ratios are to `{payload['reference']}` in the "
+        "same run.",
+        "",
+        f"matmul {payload['matmul_size']}x{payload['matmul_size']}: "
+        + ", ".join(f"{k} {v:.0f} GFLOP/s" for k, v in payload["matmul_gflops"].items()),
+        "",
+        *(f"{name}: runs in {p['used']} ({p['note']})" for name, p in payload["precisions"].items()),
+        "",
+        "| model | precision | kind | params | T | batch | ms | x ref | samples/s | GFLOP | GFLOP/s "
+        "| % matmul | peak MB | x ref mem |",
+        "|---|---|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|",
+    ]
+    for r in payload["records"]:
+        ratio = r["ratios"]
+        lines.append(
+            f"| {r['model']} | {r['precision']} | {r['kind']} | {r['params']:,} | {r['frames']} | "
+            f"{r['batch']} | "
+            f"{r['latency_ms']:.1f} | {_f(ratio['latency'], '.2f')} | {r['throughput']:.2f} | "
+            f"{r['gflops']:.2f} | {r['gflops_per_s']:.1f} | {100 * r['matmul_fraction']:.1f} | "
+            f"{r['peak_memory_mb']:.0f} | {_f(ratio['peak_memory'], '.2f')} |"
+        )
+    parts = [r for r in payload["records"] if r["components"]]
+    if parts:
+        lines += [
+            "",
+            "SASI by component (each timed on its own, inputs precomputed), ms (share of the whole):",
+            "",
+        ]
+        lines += ["| model | precision | T | batch | " + " | ".join(parts[0]["components"]) + " |"]
+        lines += ["|---|---|---:|---:|" + "---:|" * len(parts[0]["components"])]
+        for r in parts:
+            cells = " | ".join(
+                f"{c['latency_ms']:.1f} ({100 * c['share']:.0f} %)" for c in r["components"].values()
+            )
+            lines.append(f"| {r['model']} | {r['precision']} | {r['frames']} | {r['batch']} | {cells} |")
+    for note in payload.get("notes", []):
+        lines += ["", note]
+    return "\n".join(lines) + "\n"
