@@ -34,7 +34,7 @@ arm_args() {  # sets ARGS for arm $1 (the recipe's own text branch is the sbert 
     random) ARGS=("$M.text_encoder" clip "$M.text_config" '{"width": 64, "layers": 2, "heads": 4}'
                   "$M.freeze_text" false) ;;
     sbert) ARGS=() ;;
-    sbert_tokens) ARGS=("$M.text_features" tokens) ;;
+    sbert_tokens) ARGS=("$M.text_features" tokens "$M.num_frames" 48) ;;  # the recipe's data.num_frames
     *) echo "unknown arm $1" >&2; return 1 ;;
   esac
 }

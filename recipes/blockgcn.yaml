@@ -6,7 +6,7 @@
 # schedule (the backbone SASI and GAP are defined on): SGD lr 0.1, Nesterov momentum 0.9, weight decay 4e-4,
 # 5 linear warm-up epochs, steps at 35 and 55 (x0.1), 65 epochs, batch 64, plain CE (no label smoothing), no
 # gradient clipping, seed 1; data: T = 500 frames of BABEL with the timestamp channel, labels merged at
-# cosine 0.8 by the evidence method (merge_threshold, merge_method). Only architecture and loss settings
+# cosine 0.5 by the evidence method (merge_threshold, merge_method). Only architecture and loss settings
 # of the model itself differ. tests/test_cli.py checks that every row agrees.
 # This model's own official schedule: recipes/official/blockgcn.yaml.
 # Usage: python -m sasi_zoo fit recipes/blockgcn.yaml --data.root /path/to/babel
@@ -35,7 +35,7 @@ data:
     num_frames: 500
     use_timestamp: true
     batch_size: 64
-    merge_threshold: 0.8
+    merge_threshold: 0.5
     merge_method: evidence
     train_ratio: 1.0
     test_ratios: [0.25, 0.5, 0.75, 1.0]

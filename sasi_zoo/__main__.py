@@ -11,6 +11,7 @@ import importlib
 import logging
 import os
 import pkgutil
+import shlex
 import sys
 import warnings
 from pathlib import Path
@@ -94,7 +95,9 @@ def run_trainer_command(argv: list[str]) -> int:
         print(f"error: {error}", file=sys.stderr)
         return 2
     except Interrupted as stop:
-        resume = " ".join(["python -m sasi_zoo", *_without_option(argv, "--ckpt_path"), "--ckpt_path last"])
+        resume = shlex.join(
+            ["python", "-m", "sasi_zoo", *_without_option(argv, "--ckpt_path"), "--ckpt_path", "last"]
+        )
         print(f"interrupted by {stop}; resume with: {resume}", file=sys.stderr)
         return 128 + (2 if stop.signal_name == "SIGINT" else 15)
     except (BabelDataError, DataSettingsMismatch, NonFiniteLossError, FileNotFoundError) as error:

@@ -117,3 +117,24 @@ def test_selection_covers_sasi_and_segmenters_and_rejects_unknown_patterns():
 )
 def test_official_ctrgcn_key_mapping(ours, official):
     assert official_key(ours) == official
+
+
+def test_a_saved_sasi_folder_is_benched_as_a_pipeline_with_its_components(tmp_path):
+    import sasi_zoo
+    from sasi_zoo.bench.subjects import BuildOptions, build
+
+    subject = build("sasi_ctrgcn", 12, 1, torch.device("cpu"), BuildOptions(tiny=True))
+    folder = sasi_zoo.save_pretrained(subject.module, tmp_path / "sasi")
+    result = _run(tmp_path, "--models", "ctrgcn", "--from-pretrained", str(folder))
+    row = next(r for r in result["records"] if r["model"] == str(folder))
+    assert row["kind"] == "sasi" and len(row["components"]) == 4 and row["gflops"] > 0
+
+
+def test_parameters_are_counted_although_the_bench_freezes_them(tmp_path):
+    from sasi_zoo import create_model
+    from sasi_zoo.models import tiny_config
+    from sasi_zoo.models.backbones.base import count_parameters
+
+    result = _run(tmp_path, "--models", "ctrgcn")
+    expected = count_parameters(create_model("ctrgcn", **tiny_config("ctrgcn")))  # trainable, not frozen
+    assert result["records"][0]["params"] == expected > 0

@@ -74,7 +74,7 @@ def test_table_i_rows_share_one_set_of_hyperparameters(monkeypatch: pytest.Monke
     assert reference["trainer"]["gradient_clip_val"] is None
     data = reference["data"]["init_args"]
     assert (data["num_frames"], data["use_timestamp"], data["batch_size"]) == (500, True, 64)
-    assert (data["merge_threshold"], data["merge_method"]) == (0.8, "evidence")
+    assert (data["merge_threshold"], data["merge_method"]) == (0.5, "evidence")
     for recipe in TABLE_I_RECIPES:
         protocol, (train_ratio, test_ratios) = _protocol(_print_config(["fit", recipe, "--print_config"]))
         for section in reference:

@@ -63,7 +63,8 @@ def _free_port() -> int:
 
 
 def test_metric_states_are_summed_across_ranks(tmp_path: Path) -> None:
-    mp.spawn(_worker, args=(_free_port(), str(tmp_path)), nprocs=2, join=True)
+    # fork: the workers reuse this process's imports (a spawned interpreter would import torch again)
+    mp.start_processes(_worker, args=(_free_port(), str(tmp_path)), nprocs=2, join=True, start_method="fork")
     data = _data()
     single = _scores(data["logits"], data["target"], data["frame_pred"], data["frame_target"])
     assert single["num_samples"] == 10 and single["num_seqs"] == 6

@@ -217,3 +217,92 @@ def test_datamodule_and_check_on_hostile_datasets(case):
 def test_subsample_refuses_absurd_rates(fps):
     with pytest.raises(ValueError, match="frame rate must be in"):
         subsample_to_30fps_indices(100, fps)
+
+
+# -- from_pretrained and the streaming recognizer (the hub and inference engineers' code) -------------------
+
+PRE = {
+    "layout": "ntu25",
+    "fps": 30,
+    "num_frames": 8,
+    "use_timestamp": False,
+    "centering": {"joint": 1, "frame": "first"},
+    "or_policy": "pad",
+    "label_cleansing": {},
+    "dataset": {"name": "fuzz", "fingerprint": None, "num_sequences": 1},
+}
+
+
+@pytest.fixture(scope="module")
+def artifact(tmp_path_factory) -> Path:
+    import sasi_zoo
+    from sasi_zoo.models.registry import create_model, tiny_config
+
+    net = create_model("ctrgcn", num_classes=3, in_channels=3, **tiny_config("ctrgcn"))
+    folder = tmp_path_factory.mktemp("fuzz_artifact") / "m"
+    maps = {"actions": ["a", "b", "c"], "sub_actions": ["none"]}
+    return sasi_zoo.save_pretrained(net, folder, preprocessing=PRE, label_maps=maps)
+
+
+def _corrupt(folder: Path, data, what: str) -> None:
+    cfg_path, weights = folder / "config.json", folder / "model.safetensors"
+    if what == "config_bytes":
+        raw = cfg_path.read_bytes()
+        cfg_path.write_bytes(raw[: data.draw(st.integers(0, len(raw)))] + data.draw(st.binary(max_size=8)))
+    elif what == "model_args":
+        cfg = json.loads(cfg_path.read_text())
+        field = data.draw(st.sampled_from(["architecture", *sorted(cfg["model_args"])]))
+        (cfg if field == "architecture" else cfg["model_args"])[field] = data.draw(json_value)
+        cfg_path.write_text(json.dumps(cfg))
+    else:
+        raw = bytearray(weights.read_bytes())
+        at = data.draw(st.integers(0, len(raw) - 1))
+        raw = raw[:at] if data.draw(st.booleans()) else raw[:at] + bytes([raw[at] ^ 0xFF]) + raw[at + 1 :]
+        weights.write_bytes(bytes(raw))
+
+
+@settings(max_examples=12, deadline=None, suppress_health_check=list(HealthCheck), database=None)
+@given(data=st.data())
+def test_from_pretrained_on_corrupted_folders(artifact, data):
+    import shutil
+
+    import sasi_zoo
+
+    with tempfile.TemporaryDirectory() as tmp:
+        folder = Path(tmp) / "m"
+        shutil.copytree(artifact, folder)
+        _corrupt(folder, data, data.draw(st.sampled_from(["config_bytes", "model_args", "weights"])))
+        try:
+            model = sasi_zoo.from_pretrained(str(folder))
+        except (ValueError, FileNotFoundError, KeyError, RuntimeError) as e:
+            assert str(folder) in str(e), f"{type(e).__name__}: {e}"
+            return
+        import torch
+
+        assert model(torch.zeros(1, 3, 8, 25, 1)).shape[-1] >= 1  # flipped weight bytes are other numbers
+
+
+frame_shapes = st.sampled_from([(1, 25, 3), (25, 3), (0, 25, 3), (2, 24, 3), (3,), (2, 25, 3, 1)])
+frame_values = st.sampled_from([0.0, 1.0, -3.0, 999.0, 7e4, 1e39, math.nan, math.inf])
+
+
+@settings(max_examples=30, deadline=None, suppress_health_check=list(HealthCheck), database=None)
+@given(
+    pushes=st.lists(st.tuples(frame_shapes, frame_values, st.sampled_from(["<f4", ">f8", "<i8"])), max_size=4)
+)
+def test_early_recognizer_on_odd_frames(artifact, pushes):
+    # 7e4 after a first frame at 0 became inf in the float16 stream buffer and NaN probabilities
+    from sasi_zoo.inference.early import EarlyRecognizer
+
+    stream = EarlyRecognizer.from_pretrained(str(artifact))
+    stream.push(np.zeros((1, 25, 3)))  # a first, valid frame sets the centring origin
+    for shape, value, dtype in pushes:
+        with np.errstate(all="ignore"):
+            frames = np.full(shape, value).astype(dtype)
+        try:
+            out = stream.push(frames)
+        except ValueError as e:
+            assert "pushed frames" in str(e), str(e)
+            continue
+        if out is not None:
+            assert np.isfinite(out["probs"]).all() and abs(out["probs"].sum() - 1) < 1e-4

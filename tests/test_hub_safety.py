@@ -4,6 +4,7 @@ unpickles arbitrary objects."""
 
 from __future__ import annotations
 
+import json
 import re
 from pathlib import Path
 
@@ -11,7 +12,7 @@ import pytest
 import torch
 
 import sasi_zoo
-from sasi_zoo.hub import UnsafeCheckpointError
+from sasi_zoo.hub import ArtifactError, UnsafeCheckpointError
 
 PACKAGE = Path(sasi_zoo.__file__).parent
 
@@ -78,3 +79,94 @@ def test_not_a_checkpoint_is_a_clear_error(tmp_path):
     junk.write_bytes(b"not a checkpoint at all")
     with pytest.raises(ValueError, match="junk.ckpt"):
         sasi_zoo.from_pretrained(junk)
+
+
+# -- damaged artifacts (issue 13): the project's own one-line error naming the file, cause chained ----------
+
+
+@pytest.fixture(scope="module")
+def saved_folder(tmp_path_factory) -> Path:
+    from sasi_zoo.models import tiny_config
+
+    net = sasi_zoo.create_model("ctrgcn", num_classes=3, in_channels=3, **tiny_config("ctrgcn"))
+    return sasi_zoo.save_pretrained(net, tmp_path_factory.mktemp("damage") / "m")
+
+
+@pytest.fixture()
+def folder(saved_folder, tmp_path) -> Path:
+    import shutil
+
+    return Path(shutil.copytree(saved_folder, tmp_path / "m"))
+
+
+def _load_error(source: Path, match: str, culprit: Path | None = None) -> ArtifactError:
+    with pytest.raises(ArtifactError, match=match) as info:
+        sasi_zoo.from_pretrained(str(source))
+    message = str(info.value)
+    assert str(culprit or source) in message and "\n" not in message, message
+    return info.value
+
+
+def test_cut_config_json_names_the_file(folder):
+    raw = (folder / "config.json").read_bytes()
+    (folder / "config.json").write_bytes(raw[: len(raw) // 2])
+    err = _load_error(folder, r"config\.json: config\.json is not valid JSON")
+    assert isinstance(err.__cause__, json.JSONDecodeError)
+
+
+def test_non_utf8_config_json_names_the_file(folder):
+    (folder / "config.json").write_bytes(b'{"architecture": "\xff\xfe"}')
+    err = _load_error(folder, r"config\.json is not valid JSON \(UnicodeDecodeError")
+    assert isinstance(err.__cause__, UnicodeDecodeError)
+
+
+def test_config_json_that_is_not_an_object(folder):
+    (folder / "config.json").write_text("[1, 2]")
+    _load_error(folder, r"not a sasi_zoo config")
+
+
+@pytest.mark.parametrize(
+    ("field", "value", "cause"),
+    [("stage_blocks", 7, TypeError), ("no_such_argument", 1, TypeError), ("base_channels", 2**70, None)],
+)
+def test_model_args_that_do_not_build(folder, field, value, cause):
+    config = json.loads((folder / "config.json").read_text())
+    config["model_args"][field] = value
+    (folder / "config.json").write_text(json.dumps(config))
+    err = _load_error(folder, r"config\.json: model_args do not build 'ctrgcn': ")
+    assert err.__cause__ is not None and (cause is None or isinstance(err.__cause__, cause))
+
+
+def test_unknown_architecture(folder):
+    config = json.loads((folder / "config.json").read_text())
+    config["architecture"] = "no_such_net"
+    (folder / "config.json").write_text(json.dumps(config))
+    err = _load_error(folder, r"model_args do not build 'no_such_net': KeyError")
+    assert isinstance(err.__cause__, KeyError)
+
+
+@pytest.mark.parametrize("cut", [4, 0.5])
+def test_cut_safetensors_names_the_file(folder, cut):
+    from safetensors import SafetensorError
+
+    weights = folder / "model.safetensors"
+    raw = weights.read_bytes()
+    weights.write_bytes(raw[: cut if isinstance(cut, int) else int(len(raw) * cut)])
+    err = _load_error(folder, r"model\.safetensors is damaged or truncated \(SafetensorError", weights)
+    assert isinstance(err.__cause__, SafetensorError) and str(weights) in str(err)
+
+
+def test_a_file_that_is_not_a_checkpoint_names_it(folder):
+    weights = folder / "model.safetensors"
+    err = _load_error(weights, r"model\.safetensors: not a (PyTorch|sasi_zoo training) checkpoint")
+    assert "\n" not in str(err)
+
+
+def test_checkpoint_with_model_args_that_do_not_build(tmp_path):
+    ckpt = tmp_path / "bad.ckpt"
+    hparams = {"model": "fact", "num_sub_actions": 3, "max_sub_actions": 2, "in_channels": 3}
+    torch.save(
+        {"hyper_parameters": {**hparams, "model_args": {"no_such_argument": 1}}, "state_dict": {}}, ckpt
+    )
+    err = _load_error(ckpt, r"bad\.ckpt: model_args do not build 'fact': TypeError")
+    assert isinstance(err.__cause__, TypeError)

@@ -1,4 +1,5 @@
-"""Exact resume: ``last.ckpt`` every epoch, ``--ckpt_path last``, random state restored, SIGTERM, NaN loss."""
+"""Training reliability: exact resume (`last.ckpt` every epoch, `--ckpt_path last`, random state restored,
+SIGTERM), NaN losses that stop the run, and oracle SASI results marked as such."""
 
 from __future__ import annotations
 
@@ -192,3 +193,10 @@ def test_a_nan_loss_ends_the_command_with_one_line(
     err = [line for line in capsys.readouterr().err.splitlines() if line.startswith("error:")]
     assert len(err) == 1 and "train loss is not finite at epoch 0, global step 1: loss_ce=nan" in err[0]
     assert not list((tmp_path / "runs").glob("version_*/test_results.json"))
+
+
+def test_an_oracle_sasi_result_says_so() -> None:
+    sasi, _ = _tasks()["sasi"]
+    assert sasi.sub_action_provenance() == {
+        "kind": "ground_truth", "oracle": True, "segmentation_accuracy": 1.0, "error_seed": 0,
+    }  # fmt: skip

@@ -45,7 +45,7 @@ data:
     use_timestamp: true
     batch_size: 32
     eval_batch_size: 64
-    merge_threshold: 0.8
+    merge_threshold: 0.5
     merge_method: evidence
     train_ratio: 1.0
     test_ratios: [0.25, 0.5, 0.75, 1.0]

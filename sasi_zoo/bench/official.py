@@ -53,7 +53,7 @@ def load_official(path: str | Path, ours: nn.Module) -> nn.Module:
             f"bench: the official CTR-GCN at {root} does not take our weights (missing {missing[:3]}, "
             f"unexpected {unexpected[:3]}); it needs the full-size ctrgcn (no --tiny) with 3 or 9 channels"
         )
-    return net.eval()
+    return net.eval().requires_grad_(False)  # inference only (the FLOP counter trips over its lambdas else)
 
 
 def max_logit_difference(a: nn.Module, b: nn.Module, x: torch.Tensor) -> float:

@@ -152,7 +152,8 @@ def _pipeline_subject(name: str, pipeline: SASIPipeline, x: Tensor, valid_len: T
 
 
 def _subject(name: str, net: nn.Module, inputs: tuple[Tensor, ...], kind: str, device) -> Subject:
-    return Subject(name, net.to(device).eval(), tuple(t.to(device) for t in inputs), kind)
+    net = net.to(device).eval().requires_grad_(False)
+    return Subject(name, net, tuple(t.to(device) for t in inputs), kind)
 
 
 def _skeletons(batch: int, channels: int, frames: int, joints: int, persons: int) -> Tensor:

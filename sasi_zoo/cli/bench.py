@@ -20,7 +20,6 @@ from sasi_zoo.bench import measure, report
 from sasi_zoo.bench.machine import bf16_native, machine_record, matmul_gflops
 from sasi_zoo.bench.subjects import BuildOptions, Subject, build, from_source, select
 from sasi_zoo.core.io import atomic_write_json, atomic_write_text
-from sasi_zoo.models.backbones.base import count_parameters
 
 DTYPES = {"fp32": torch.float32, "bf16": torch.bfloat16}
 
@@ -145,7 +144,7 @@ def _run(subjects: list[Subject], device: torch.device, bf16: bool, args, rate: 
             {
                 "model": s.name,
                 "kind": s.kind,
-                "params": count_parameters(s.module),
+                "params": sum(p.numel() for p in s.module.parameters()),  # frozen ones included
                 "frames": int(x.shape[2]),
                 "batch": int(x.shape[0]),
                 "latency_ms": latency,

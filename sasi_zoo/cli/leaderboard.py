@@ -43,7 +43,12 @@ def parse_args(argv: list[str]) -> argparse.Namespace:
         default=2,
         help="runs side by side, one torch thread each (0: one after the other in this process)",
     )
-    p.add_argument("--only", nargs="*", default=None, help="run only rows whose name contains one of these")
+    p.add_argument(
+        "--only",
+        nargs="*",
+        default=None,
+        help="run only these rows (ctrgcn/or100) or models (ctrgcn), and what they need",
+    )
     p.add_argument("--dry-run", action="store_true", help="print the plan and the commands, run nothing")
     p.add_argument("--report-only", action="store_true", help="write the tables of the runs already done")
     return p.parse_args(argv)
@@ -52,7 +57,7 @@ def parse_args(argv: list[str]) -> argparse.Namespace:
 def _select(runs: list[Run], only: list[str] | None) -> list[Run]:
     if not only:
         return runs
-    keep = {r.name for r in runs if any(o in r.row for o in only)}
+    keep = {r.name for r in runs if any(r.row == o or r.row.startswith(f"{o}/") for o in only)}
     by_name = {r.name: r for r in runs}
     stack = list(keep)
     while stack:  # keep what the selected runs need

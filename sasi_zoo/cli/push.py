@@ -1,9 +1,12 @@
-"""``python -m sasi_zoo push RUN_OR_CKPT --repo-id ORG/NAME [--private] [--local-dir DIR] [--no-upload]``.
+"""``python -m sasi_zoo push RUN_OR_CKPT --repo-id ORG/NAME [--private] [--local-dir DIR] [--no-upload]
+[--inference] [--dtype float32|float16]``.
 
 Writes the model folder of a training run (its best checkpoint, or the ``.ckpt`` given; ``config.yaml``,
 ``test_results.json`` and the generated card included; see ``sasi_zoo.hub.export``) and uploads it to the
 Hugging Face Hub (``HF_ENDPOINT`` and the token of ``hf auth login`` apply, as for every huggingface_hub
-client). ``--local-dir`` keeps a copy of the folder; ``--no-upload`` only writes it.
+client). ``--local-dir`` keeps a copy of the folder; ``--no-upload`` only writes it. ``--inference`` stores
+the text-embedding table instead of the text tower (a folder that cannot be fine-tuned), ``--dtype float16``
+halves the weights (``sasi_zoo.hub.artifact``).
 """
 
 from __future__ import annotations
@@ -22,6 +25,10 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument("--local-dir", help="also write the model folder here")
     parser.add_argument("--recipe", help="the recipe that trained it, for the card (default: from the run)")
     parser.add_argument("--no-upload", action="store_true", help="write --local-dir only, upload nothing")
+    parser.add_argument(
+        "--inference", action="store_true", help="store the text table, not the text tower (no fine-tuning)"
+    )
+    parser.add_argument("--dtype", choices=["float32", "float16"], default="float32", help="storage dtype")
     return parser
 
 
@@ -31,7 +38,7 @@ def main(argv: list[str] | None = None) -> int:
         print("push: --no-upload needs --local-dir (there would be nothing to keep)", file=sys.stderr)
         return 2
     try:
-        artifact = artifact_from_run(args.source, args.recipe)
+        artifact = artifact_from_run(args.source, args.recipe, args.inference, args.dtype)
     except (FileNotFoundError, ValueError) as err:
         print(f"push: {err}", file=sys.stderr)
         return 1

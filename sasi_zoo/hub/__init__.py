@@ -8,12 +8,14 @@
   ``checkpoints_doc``: the generated ``checkpoints.md``.
 """
 
+from sasi_zoo.hub.errors import ArtifactError
 from sasi_zoo.hub.mixin import ZooArtifact, push_to_hub, save_pretrained
 from sasi_zoo.hub.pretrained_cfgs import PretrainedCfg, register_pretrained, unregister_pretrained
 from sasi_zoo.hub.safe_load import UnsafeCheckpointError, load_checkpoint
 from sasi_zoo.hub.sources import from_pretrained
 
 __all__ = [
+    "ArtifactError",
     "PretrainedCfg",
     "UnsafeCheckpointError",
     "ZooArtifact",

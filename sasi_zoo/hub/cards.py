@@ -102,6 +102,14 @@ def _body(config: dict[str, Any], name: str, recipe_text: str | None) -> str:
         f"* parameters: {config.get('num_parameters', 0):,} (segmenter and text tower included)",
         f"* constructor arguments: `{_short(config.get('model_args'))}`",
     ]
+    if config.get("inference_only"):
+        lines[-2] = f"* parameters: {config.get('num_parameters', 0):,} (segmenter included, no text tower)"
+        lines.append(
+            "* **inference only**: the text tower is not stored (label embeddings in "
+            "`text_table.safetensors`); it loads without the text encoder's weights but cannot be fine-tuned"
+        )
+    if config.get("storage_dtype", "float32") != "float32":
+        lines.append(f"* weights stored in {config['storage_dtype']}, loaded as float32")
     if config.get("segmenter"):
         lines.append(
             "* frozen sub-action segmenter in `segmenter/`, label embeddings in `text_table.safetensors`"
@@ -117,7 +125,12 @@ def _body(config: dict[str, Any], name: str, recipe_text: str | None) -> str:
         lines.append(f"* sub-action source in training: `{source}`")
     lines += ["", "## Protocol", "", _protocol(pre, config), "", "## Deviations from the paper", ""]
     lines += [deviations(arch, config.get("model_args") or {}), "", "## How to load", "", "```python"]
-    lines += ["import sasi_zoo", "", f'model = sasi_zoo.from_pretrained("{name}")  # or a local folder']
+    where = name if "/" in name else "path/to/this/folder"
+    lines += [
+        "import sasi_zoo",
+        "",
+        f'model = sasi_zoo.from_pretrained("{where}")  # a Hub id or a local folder',
+    ]
     call = "model(x, valid_len)" if config.get("segmenter") else "model(x)"
     lines += [f"logits = {call}  # x: (N, C, T, V=25, M=1)", "```", "", "## Citation", "", "```bibtex"]
     lines += [SASI_BIBTEX, "```", "", _paper(arch, config.get("model_args") or {}), ""]
@@ -177,12 +190,13 @@ def _paragraph(doc: str, starts: tuple[str, ...]) -> str:
 
 def deviations(arch: str, model_args: dict[str, Any]) -> str:
     """The ``Deviations`` paragraph of the model's docstring (SASI: of its backbone too)."""
-    parts = [_paragraph(_docstring(arch), ("Deviations", "Deliberate deviations"))]
+    own = _paragraph(_docstring(arch), ("Deviations", "Deliberate deviations"))
+    where = f"`{arch}`: every open choice of the paper and its default is listed in `{model_module(arch)}`."
+    parts = [own or where]
     backbone = _backbone(arch, model_args)
     if backbone:
         parts.append(f"Backbone `{backbone}`: " + _paragraph(_docstring(backbone), ("Deviations",)))
-    text = "\n\n".join(p for p in parts if p.strip())
-    return text or f"See the docstring of `{model_module(arch)}` (every open choice is listed there)."
+    return "\n\n".join(p for p in parts if p.strip())
 
 
 def _paper(arch: str, model_args: dict[str, Any]) -> str:

@@ -16,9 +16,10 @@ from typing import Any
 import torch
 from torch import nn
 
-from sasi_zoo.hub.artifact import artifact_config, attach_metadata, load_weights
+from sasi_zoo.hub.artifact import artifact_config, attach_metadata, build_network, load_weights
+from sasi_zoo.hub.errors import ArtifactError
 from sasi_zoo.hub.safe_load import load_checkpoint
-from sasi_zoo.models.registry import create_model, list_models
+from sasi_zoo.models.registry import list_models
 from sasi_zoo.models.sasi_pipeline import SASIPipeline
 
 SEGMENTER_SPEC_KEY = "sub_actions._extra_state"
@@ -29,7 +30,7 @@ PREPROCESSING_KEY = "preprocessing"  # written by sasi_zoo.tasks.callbacks.DataS
 def checkpoint_hparams(ckpt: dict[str, Any], path: Path) -> dict[str, Any]:
     hparams = ckpt.get("hyper_parameters") or {}
     if "model" not in hparams or "state_dict" not in ckpt:
-        raise ValueError(f"{path}: not a sasi_zoo training checkpoint (no 'model' in its hyper-parameters)")
+        raise ArtifactError(f"{path}: not a sasi_zoo training checkpoint (no 'model' in its hyper-parameters)")
     return dict(hparams)
 
 
@@ -59,7 +60,7 @@ def module_from_checkpoint(
     hparams = checkpoint_hparams(ckpt, path)
     state = ckpt["state_dict"]
     args = {**(hparams.get("model_args") or {}), **linked_args(hparams), **overrides}
-    net = create_model(hparams["model"], **args)
+    net = build_network(str(hparams["model"]), args, path)
     prefix = "net."
     load_weights(
         net, {k[len(prefix) :]: v for k, v in state.items() if k.startswith(prefix)}, overrides, path
@@ -89,7 +90,7 @@ def segmenter_from_state(state: dict[str, Any], path: Path) -> nn.Module:
             f"({SEGMENTER_SPEC_KEY}); it was written by an older sasi_zoo: re-run `test` with the segmenter "
             "checkpoint in place and save it again"
         )
-    seg = create_model(spec["architecture"], **spec["model_args"])
+    seg = build_network(str(spec["architecture"]), dict(spec.get("model_args") or {}), path)
     weights = {k[len(SEGMENTER_PREFIX) :]: v for k, v in state.items() if k.startswith(SEGMENTER_PREFIX)}
     load_weights(seg, weights, None, f"{path} (segmenter)")
     return seg.eval().requires_grad_(False)

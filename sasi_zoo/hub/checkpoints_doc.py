@@ -42,6 +42,14 @@ refused and nothing in it runs. A local path that does not exist is "file not fo
 `python -m sasi_zoo push RUN_OR_CKPT --repo-id ORG/NAME [--private] [--local-dir DIR]` writes the folder of
 a training run (checkpoint, `config.yaml`, `test_results.json`, card) and uploads it.
 
+Compact folders for shipping: `push ... --inference` (`save_pretrained(folder, inference=True)`,
+`export_run(..., inference=True)`) stores the label-embedding table instead of the text tower (SASI; GAP's
+text branch is training-only and is dropped): it loads without building the Sentence-BERT or CLIP tower (no
+weights, no download), gives the full folder's logits exactly, and refuses to be trained. `--dtype float16`
+stores weights and tables in half precision, loaded back as float32 (logits within 5e-3, the same top-1 in
+the tests). Quick-size SASI + CTR-GCN (Sentence-BERT, quick FACT segmenter, 40 actions, 60 sub-actions):
+100.6 MB full, 9.7 MB inference-only, 4.9 MB inference-only float16 (the segmenter is 3.9 MB of it).
+
 ## Adding a tag
 
 Add one `PretrainedCfg(model, tag, source, recipe, data, results, num_parameters)` to `SHIPPED` in

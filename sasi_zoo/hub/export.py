@@ -41,7 +41,10 @@ def run_folder(checkpoint: Path) -> Path:
     return checkpoint.parent.parent if checkpoint.parent.name == "checkpoints" else checkpoint.parent
 
 
-def artifact_from_run(source: str | Path, recipe: str | None = None) -> ZooArtifact:
+def artifact_from_run(
+    source: str | Path, recipe: str | None = None, inference: bool = False, dtype: str = "float32"
+) -> ZooArtifact:
+    """The artifact of a run; ``inference``/``dtype`` as ``ZooArtifact``'s (text table only, float16)."""
     ckpt = run_checkpoint(source)
     run = run_folder(ckpt)
     module = module_from_checkpoint(ckpt)
@@ -56,12 +59,19 @@ def artifact_from_run(source: str | Path, recipe: str | None = None) -> ZooArtif
         "results": _public_results(results),
         "recipe": recipe or (results or {}).get("recipe") or _recipe_of(run),
     }
-    return ZooArtifact(module, metadata, extra, config_yaml.decode() if config_yaml else None)
+    recipe_text = config_yaml.decode() if config_yaml else None
+    return ZooArtifact(module, metadata, extra, recipe_text, inference=inference, dtype=dtype)
 
 
-def export_run(source: str | Path, folder: str | Path, recipe: str | None = None) -> Path:
+def export_run(
+    source: str | Path,
+    folder: str | Path,
+    recipe: str | None = None,
+    inference: bool = False,
+    dtype: str = "float32",
+) -> Path:
     """Write the model folder of a run (or checkpoint) ``source`` into ``folder``."""
-    artifact_from_run(source, recipe).save_pretrained(folder)
+    artifact_from_run(source, recipe, inference, dtype).save_pretrained(folder)
     return Path(folder)
 
 

@@ -10,6 +10,7 @@ config capture would drop the non-JSON arguments of the Lightning-built modules)
 
 from __future__ import annotations
 
+import json
 import types
 from pathlib import Path
 from typing import Any
@@ -18,8 +19,16 @@ from huggingface_hub import ModelCard, ModelHubMixin, snapshot_download
 from torch import nn
 
 from sasi_zoo.core.io import atomic_write_bytes, atomic_write_text
-from sasi_zoo.hub.artifact import CARD_NAME, artifact_config, read_artifact, write_artifact
+from sasi_zoo.hub.artifact import (
+    CARD_NAME,
+    CONFIG_NAME,
+    artifact_config,
+    read_artifact,
+    read_config,
+    write_artifact,
+)
 from sasi_zoo.hub.cards import DEFAULT_LICENSE, build_card
+from sasi_zoo.hub.errors import ArtifactError, reason
 
 
 class ZooArtifact(
@@ -36,6 +45,8 @@ class ZooArtifact(
             ``recipe``, ``sub_action_source``, ``license``).
         extra_files: ``{name: bytes}`` written next to the weights.
         recipe_text: the run's resolved configuration, quoted in the card.
+        inference: an inference-only folder: the text table instead of the text tower (``artifact``).
+        dtype: storage precision of weights and tables, ``"float32"`` or ``"float16"``.
     """
 
     def __init__(
@@ -44,9 +55,11 @@ class ZooArtifact(
         metadata: dict[str, Any] | None = None,
         extra_files: dict[str, bytes] | None = None,
         recipe_text: str | None = None,
+        inference: bool = False,
+        dtype: str = "float32",
     ) -> None:
         self.module = module
-        self.config = artifact_config(module, **(metadata or {}))
+        self.config = artifact_config(module, inference, dtype, **(metadata or {}))
         self.extra_files = dict(extra_files or {})
         self.recipe_text = recipe_text
         self.repo_id: str | None = None  # names the card once pushed
@@ -64,6 +77,20 @@ class ZooArtifact(
         """The mixin's upload (create_repo, then one upload_folder commit), the card named ``repo_id``."""
         self.repo_id = repo_id
         return super().push_to_hub(repo_id, **kwargs)
+
+    @classmethod
+    def from_pretrained(cls, pretrained_model_name_or_path: str | Path, **kwargs: Any) -> nn.Module:  # type: ignore[override]
+        """The mixin's loading, its ``config.json`` checked first: a damaged one is an ``ArtifactError``
+        naming the file (the mixin itself would raise a bare ``JSONDecodeError``)."""
+        if Path(pretrained_model_name_or_path).is_dir():
+            read_config(pretrained_model_name_or_path)
+        try:
+            return super().from_pretrained(pretrained_model_name_or_path, **kwargs)
+        except (json.JSONDecodeError, UnicodeDecodeError) as err:  # a Hub snapshot's config.json
+            raise ArtifactError(
+                f"{pretrained_model_name_or_path}: {CONFIG_NAME} is not valid JSON ({reason(err)}); the "
+                "download is damaged: download it again with force_download=True"
+            ) from err
 
     @classmethod
     def _from_pretrained(
@@ -93,17 +120,29 @@ class ZooArtifact(
         return attach_hub_methods(read_artifact(folder, map_location, **overrides))
 
 
-def save_pretrained(module: nn.Module, folder: str | Path, **metadata: Any) -> Path:
+def save_pretrained(
+    module: nn.Module, folder: str | Path, inference: bool = False, dtype: str = "float32", **metadata: Any
+) -> Path:
     """Write ``module`` as a model folder (config.json, model.safetensors, README.md card; SASI: its
-    segmenter and text table). ``metadata``: ``label_maps``, ``preprocessing``, ``results``, ``recipe``;
-    what is not given comes from the module's own attributes (a loaded model keeps its metadata)."""
-    ZooArtifact(module, metadata).save_pretrained(folder)
+    segmenter and text table). ``inference=True`` stores the text table instead of the text tower,
+    ``dtype="float16"`` halves the weights. ``metadata``: ``label_maps``, ``preprocessing``, ``results``,
+    ``recipe``; what is not given comes from the module's own attributes (a loaded model keeps its
+    metadata)."""
+    ZooArtifact(module, metadata, inference=inference, dtype=dtype).save_pretrained(folder)
     return Path(folder)
 
 
-def push_to_hub(module: nn.Module, repo_id: str, private: bool | None = None, **metadata: Any) -> str:
+def push_to_hub(
+    module: nn.Module,
+    repo_id: str,
+    private: bool | None = None,
+    inference: bool = False,
+    dtype: str = "float32",
+    **metadata: Any,
+) -> str:
     """Upload ``module`` as a model folder to the Hub repository ``repo_id`` (created if missing)."""
-    return ZooArtifact(module, metadata).push_to_hub(repo_id, private=private)
+    artifact = ZooArtifact(module, metadata, inference=inference, dtype=dtype)
+    return artifact.push_to_hub(repo_id, private=private)
 
 
 def attach_hub_methods(module: nn.Module) -> nn.Module:

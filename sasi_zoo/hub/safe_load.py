@@ -14,8 +14,10 @@ from typing import Any
 
 import torch
 
+from sasi_zoo.hub.errors import ArtifactError, reason
 
-class UnsafeCheckpointError(ValueError):
+
+class UnsafeCheckpointError(ArtifactError):
     """A checkpoint holds Python objects other than tensors and plain containers: refused, nothing ran."""
 
 
@@ -27,14 +29,16 @@ def load_checkpoint(path: str | Path, map_location: str | torch.device = "cpu") 
     try:
         ckpt = torch.load(path, map_location=map_location, weights_only=True)
     except pickle.UnpicklingError as err:
-        reason = str(err).strip().splitlines()[0] if str(err).strip() else type(err).__name__
         raise UnsafeCheckpointError(
             f"{path}: refused to load: the file is not a plain-tensor checkpoint (torch.load with "
-            f"weights_only=True rejected it: {reason}); unpickling it could run code, so nothing in it was "
-            "run. Use a checkpoint written by `python -m sasi_zoo fit` or a model folder (safetensors)."
+            f"weights_only=True rejected it: {reason(err)}); unpickling it could run code, so nothing in it "
+            "was run. Use a checkpoint written by `python -m sasi_zoo fit` or a model folder (safetensors)."
         ) from err
-    except RuntimeError as err:
-        raise ValueError(f"{path}: not a PyTorch checkpoint ({str(err).splitlines()[0]})") from err
+    except Exception as err:  # a cut zip, another format: RuntimeError, EOFError, SafetensorError, ...
+        raise ArtifactError(
+            f"{path}: not a PyTorch checkpoint, or a damaged one ({reason(err)}); pass a `.ckpt` written by "
+            "`python -m sasi_zoo fit` or a model folder"
+        ) from err
     if not isinstance(ckpt, dict):
-        raise ValueError(f"{path}: a checkpoint must hold a dict, found {type(ckpt).__name__}")
+        raise ArtifactError(f"{path}: a checkpoint must hold a dict, found {type(ckpt).__name__}")
     return ckpt

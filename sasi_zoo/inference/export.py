@@ -23,7 +23,9 @@ The eager code is not traceable as is; the graph computes the same values with f
 
 Matching (Hungarian) is a training-only step and is not part of inference. Not exportable: FACT's TDU
 update block (``"U"`` in ``blocks``), which pools frames into a data-dependent number of segments before a
-bidirectional GRU; such a segmenter raises a clear error (use ``blocks`` of ``"i"`` and ``"u"`` only).
+bidirectional GRU (``torch.export`` needs a concrete sequence length for the GRU; a size symbol for the
+segment count gets as far as the GRU and no further); such a segmenter raises a clear error (use
+``blocks`` of ``"i"`` and ``"u"`` only), and so does SASI with ``text_features="tokens"`` (not tried).
 """
 
 from __future__ import annotations
@@ -99,6 +101,8 @@ class ExportableSASI(nn.Module):
     def __init__(self, pipeline: SASIPipeline, num_frames: int) -> None:
         super().__init__()
         check_exportable_segmenter(pipeline.segmenter)
+        if getattr(pipeline.sasi, "text_features", "pooled") != "pooled":
+            raise NotImplementedError("export supports SASI with text_features='pooled' only (not 'tokens')")
         pipeline = copy.deepcopy(pipeline).eval()  # the traced copy gets the dense MLP_1, not the caller's
         fusion = pipeline.sasi.fusion
         if isinstance(getattr(fusion, "mlp1", None), SubActionMLP):

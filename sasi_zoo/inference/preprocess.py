@@ -25,7 +25,7 @@ import numpy as np
 import torch
 
 from sasi_zoo.core.skeleton import NUM_JOINTS
-from sasi_zoo.data.motion import TARGET_FPS, load_motion, subsample_to_30fps_indices
+from sasi_zoo.data.motion import MAX_ABS_COORD, TARGET_FPS, load_motion, subsample_to_30fps_indices
 from sasi_zoo.data.samples import cut_sample
 from sasi_zoo.data.transforms import to_model_layout
 
@@ -85,6 +85,8 @@ def check_joints(joints: np.ndarray, what: str = "joints") -> np.ndarray:
         raise InputError(f"{what}: the recording has no frames")
     if not np.isfinite(joints).all():
         raise InputError(f"{what}: joints contain NaN or inf")
+    if np.abs(joints).max() > MAX_ABS_COORD:  # centred float16 would overflow to inf (data.motion)
+        raise InputError(f"{what}: joints must be metres within +-{MAX_ABS_COORD:g}")
     return joints.astype(np.float32, copy=False)
 
 

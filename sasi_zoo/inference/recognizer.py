@@ -9,6 +9,7 @@ valid_len)``, a segmenter ``predict_sub_actions(x, valid_len)`` (sub-actions onl
 
 from __future__ import annotations
 
+import itertools
 from collections.abc import Sequence
 from typing import Any
 
@@ -23,7 +24,7 @@ from sasi_zoo.models.sasi_pipeline import SASIPipeline
 
 def module_device(module: nn.Module) -> torch.device:
     """The device of a module's first parameter or buffer (CPU for a module with neither)."""
-    for tensor in (*module.parameters(), *module.buffers()):
+    for tensor in itertools.chain(module.parameters(), module.buffers()):  # lazily: the first one only
         return tensor.device
     return torch.device("cpu")
 

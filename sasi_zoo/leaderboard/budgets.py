@@ -8,7 +8,8 @@
   numbers (warm-up, milestones, decay) are scaled to the budget's epochs. SASI and GAP use the offline
   pretrained Sentence-BERT text encoder (all-MiniLM-L6-v2), frozen at this budget (encoding the label
   vocabulary at every step would cost more than the backbone); FACT uses the quick segmenter's size.
-* ``smoke``: a few steps of test-sized networks (``tiny_config``), to check the plumbing (CI).
+* ``smoke``: a few steps of test-sized networks (``tiny_config``), to check the plumbing (CI); gradients are
+  clipped to norm 1 (test-sized InfoGCN++ at the shared lr of 0.1 otherwise diverges within two steps).
 
 A budget is a nested dict merged into the recipe (:func:`apply_budget`), so the YAML a run trains is one
 file written beside its results.
@@ -80,6 +81,7 @@ BUDGETS = {
         1,
         16,
         trainer={
+            "gradient_clip_val": 1.0,  # tiny nets at lr 0.1: InfoGCN++ diverges in 2 steps without clipping
             "limit_train_batches": 2,
             "limit_val_batches": 1,
             "limit_test_batches": 1,

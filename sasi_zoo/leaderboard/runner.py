@@ -4,14 +4,16 @@ Every run lives in ``<out>/runs/<row>/seed<k>/``: ``recipe.yaml`` (the recipe wi
 exactly what was trained), ``run.log`` (its output), the Lightning log folder (checkpoints, metrics.csv,
 test_results.json) and, once it has succeeded, ``DONE.json`` with its provenance. A run without
 ``DONE.json`` is not finished: it is resumed from its ``last.ckpt`` when there is one, else started again.
-Runs go through ``python -m sasi_zoo fit`` in subprocesses, ``jobs`` side by side with one torch thread
-each; ``jobs=0`` runs them one after the other inside this process (no interpreter start-up per run: the
-smoke budget in CI).
+Runs go through ``python -m sasi_zoo fit`` in child processes, ``jobs`` side by side with one torch thread
+each: forked from this process where the platform allows it (the zoo and Lightning are imported once, which
+matters for many short runs such as the smoke budget), else new interpreters; ``jobs=0`` runs them one after
+the other inside this process.
 """
 
 from __future__ import annotations
 
 import contextlib
+import multiprocessing
 import os
 import subprocess
 import sys
@@ -66,6 +68,48 @@ class Outcome:
     status: str  # "done" (now), "cached" (earlier), "failed", "blocked" (a needed run failed)
     seconds: float = 0.0
     message: str = ""
+
+
+class _Forked:
+    """A forked child with the ``poll()``/``returncode`` of ``subprocess.Popen``."""
+
+    def __init__(self, process: multiprocessing.Process) -> None:
+        self.process = process
+
+    def poll(self) -> int | None:
+        return self.process.exitcode
+
+    @property
+    def returncode(self) -> int | None:
+        return self.process.exitcode
+
+
+def _forked_run(argv: list[str], log: Path, cwd: Path) -> None:
+    """Body of a forked child: output to ``log``, one torch thread, ``python -m sasi_zoo ARGV``, exit."""
+    import traceback
+
+    import torch
+
+    sys.stdout.flush()
+    sys.stderr.flush()
+    fd = os.open(log, os.O_WRONLY | os.O_APPEND | os.O_CREAT, 0o644)
+    os.dup2(fd, 1)
+    os.dup2(fd, 2)
+    os.chdir(cwd)
+    torch.set_num_threads(1)
+    code = 1
+    try:
+        from sasi_zoo.__main__ import main
+
+        code = int(main(argv) or 0)
+    except SystemExit as err:
+        code = err.code if isinstance(err.code, int) else 1
+    except BaseException:  # reported in the run's log; the plan goes on
+        traceback.print_exc()
+    finally:
+        sys.stdout.flush()
+        sys.stderr.flush()
+        os._exit(code)
 
 
 class Runner:
@@ -191,10 +235,20 @@ class Runner:
                 break  # unreachable dependencies (not in the plan): nothing more can run
         return [outcomes.get(r.name, Outcome(r, "blocked", message="not reachable")) for r in self.runs]
 
-    def _spawn(self, run: Run) -> subprocess.Popen:
+    def _spawn(self, run: Run) -> Any:
+        """Start ``run`` in a child process: forked from this one where the platform allows it (the zoo and
+        Lightning are imported once, here), else a new interpreter. Either has ``poll()``/``returncode``."""
         folder = self.folder(run)
         folder.mkdir(parents=True, exist_ok=True)
         argv = self.argv(run)
+        if "fork" in multiprocessing.get_all_start_methods():
+            import sasi_zoo.cli.lightning_cli  # noqa: F401 - imported before the fork, shared by every child
+
+            child = multiprocessing.get_context("fork").Process(
+                target=_forked_run, args=(argv, folder / "run.log", self.repo), daemon=False
+            )
+            child.start()
+            return _Forked(child)
         env = {**os.environ, **{k: "1" for k in THREAD_ENV}}
         with open(folder / "run.log", "ab") as log:  # the child keeps its own copy of the descriptor
             return subprocess.Popen(

@@ -157,6 +157,7 @@ class GAPCTRGCN(CTRGCN):
         text_quick_gelu: bool = False,
         freeze_text: bool = False,
         alpha: float = 0.8,
+        text_table: dict[str, int] | None = None,
         **ctrgcn_args: Any,
     ) -> None:
         super().__init__(**ctrgcn_args)
@@ -174,12 +175,15 @@ class GAPCTRGCN(CTRGCN):
         descriptions = [PartDescription.from_list(list(d)) for d in class_descriptions]
         self.prompts = PromptVocabulary(descriptions)
 
-        encoder = text_encoder_from_args(
-            text_encoder, text_config, text_pretrained, text_quick_gelu, freeze_text
-        )
-        self.text = LabelEmbedder(encoder, self.prompts.texts)
+        if text_table is None:
+            encoder = text_encoder_from_args(
+                text_encoder, text_config, text_pretrained, text_quick_gelu, freeze_text
+            )
+            self.text = LabelEmbedder(encoder, self.prompts.texts)
+        else:  # inference-only artifact: no text tower (forward never uses it; the text loss refuses)
+            self.text = LabelEmbedder(None, self.prompts.texts, table_dim=text_table["dim"])
 
-        self.heads = TextHeads(self.feature_dim, encoder.output_dim)
+        self.heads = TextHeads(self.feature_dim, self.text.output_dim)
 
     def contrastive_loss(self, features: Tensor, y: Tensor) -> Tensor:
         """``mean_j L_j`` over the five text types (unweighted)."""
@@ -230,10 +234,12 @@ def gap_ctrgcn(
     base_channels: int = 64,
     stage_blocks: list[int] | None = None,
     drop_out: float = 0.0,
+    text_table: dict[str, int] | None = None,
 ) -> GAPCTRGCN:
     """GAP + CTR-GCN (ICCV 2023). ``class_descriptions``: per class ``[name, head, hands/arms, hip,
     legs/feet, *synonyms]`` (``GAPTask`` builds them from the label maps with ``gap_descriptions``);
-    ``text_*``: the CLIP text tower (``sasi_zoo.models.text``); the rest is CTR-GCN's."""
+    ``text_*``: the CLIP text tower (``sasi_zoo.models.text``); ``text_table={"dim": E}``: none (an
+    inference-only artifact, which cannot be trained); the rest is CTR-GCN's."""
     return GAPCTRGCN(
         class_descriptions=class_descriptions,
         text_encoder=text_encoder,
@@ -242,6 +248,7 @@ def gap_ctrgcn(
         text_quick_gelu=text_quick_gelu,
         freeze_text=freeze_text,
         alpha=alpha,
+        text_table=text_table,
         num_classes=num_classes,
         in_channels=in_channels,
         num_joints=num_joints,

@@ -32,6 +32,10 @@
   (``fusion/mlp.py::TokenMLP``); it needs ``num_frames``, the input length ``T`` (the data's
   ``num_frames``), to size that map, and ``text_source="text"``. The semantic loss uses the pooled
   embeddings of the same encoder call in both cases.
+* ``text_table={"dim": D, "context_length": C}``: inference only, no text tower is built or loaded; the
+  label embeddings are a fixed table (``LabelEmbedder``'s table-only mode) that the artifact's
+  ``text_table.safetensors`` fills (``sasi_zoo.hub.artifact``, ``save_pretrained(..., inference=True)``).
+  Such a network cannot be trained (it says so at the first training-mode call).
 * The backbone keeps its own classifier (unused; its parameters are counted in ``count_parameters``
   of the backbone only); its extra loss terms (ProtoGCN's CSC, InfoGCN++'s) are not used: SASI reads
   ``forward_features`` only.
@@ -97,6 +101,7 @@ class SASI(nn.Module):
         lambda_recog: float = 1.0,
         lambda_semantic: float = 1.0,
         drop_out: float = 0.0,
+        text_table: dict[str, int] | None = None,
     ) -> None:
         super().__init__()
         if label_maps is None:
@@ -120,12 +125,17 @@ class SASI(nn.Module):
             backbone, num_classes=num_classes, in_channels=in_channels, **(backbone_args or {})
         )
         d = self.backbone.feature_dim
-        encoder = text_encoder_from_args(
-            text_encoder, text_config, text_pretrained, text_quick_gelu, freeze_text
-        )
         texts = [prompt.format(t) for t in subs + actions]
-        self.labels = LabelEmbedder(encoder, texts, source=text_source)
-        d_text = encoder.output_dim
+        if text_table is None:
+            encoder = text_encoder_from_args(
+                text_encoder, text_config, text_pretrained, text_quick_gelu, freeze_text
+            )
+            self.labels = LabelEmbedder(encoder, texts, source=text_source)
+        else:
+            self.labels = LabelEmbedder(
+                None, texts, text_source, text_table["dim"], text_table["context_length"]
+            )
+        d_text = self.labels.output_dim
         token_args: dict[str, Any] = {}
         if text_features == "tokens":
             if text_source != "text":
@@ -137,7 +147,8 @@ class SASI(nn.Module):
                     "text_features='tokens' needs num_frames, the input length T (data.num_frames), to "
                     "stretch the text context to the backbone's T' time steps; set model_args.num_frames"
                 )
-            token_args = {"context_length": encoder.context_length, "seq_len": self.output_steps(num_frames)}
+            steps = self.output_steps(num_frames)
+            token_args = {"context_length": self.labels.context_length, "seq_len": steps}
         self.fusion = build_fusion(
             fusion,
             d,
@@ -234,7 +245,7 @@ class SASI(nn.Module):
     ) -> tuple[Tensor, Tensor | None]:
         sub_labels, sub_mask = self.fill_empty(sub_labels, sub_mask)
         if self.text_features == "tokens":
-            feats, token_mask, _, _ = self.embed_label_tokens(sub_labels)
+            feats, token_mask = self.labels.token_features(sub_labels)  # (N, L, S, D), (N, L, S)
             return self.classify(self.skeleton_tokens(x), feats, sub_mask, token_mask)
         t_sub, _ = self.embed_labels(sub_labels)
         return self.classify(self.skeleton_tokens(x), t_sub, sub_mask)

@@ -143,7 +143,7 @@ class ResumeState(Callback):
         path = Path(folder) / f"{ModelCheckpoint.CHECKPOINT_NAME_LAST}{ModelCheckpoint.FILE_EXTENSION}"
         if callback is not None:
             callback.last_model_path = str(path)
-        trainer.save_checkpoint(path)
+        trainer.save_checkpoint(path, weights_only=False)  # the whole training state
         self.interrupted = Interrupted(
             self._signal_name, str(path), trainer.current_epoch, trainer.global_step
         )

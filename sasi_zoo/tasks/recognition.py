@@ -63,11 +63,12 @@ def check_finite_losses(losses: dict[str, Tensor], stage: str, task: pl.Lightnin
 
 def run_provenance(task: pl.LightningModule) -> dict[str, Any]:
     """What a result depends on besides the weights: the data settings (``datamodule.preprocessing``) and
-    dataset fingerprint, seed, sasi_zoo version and git commit, time, and whether a checkpoint was loaded."""
+    dataset fingerprint, seed, sasi_zoo version and git commit, time, and whether the weights were trained (a
+    checkpoint loaded, or the fit of this process)."""
     preprocessing = getattr(getattr(task.trainer, "datamodule", None), "preprocessing", None)
     seed = os.environ.get("PL_GLOBAL_SEED")
     return {
-        "trained": bool(task.trainer.ckpt_path),
+        "trained": bool(task.trainer.ckpt_path) or task.trainer.global_step > 0,
         "data": preprocessing,
         "dataset_fingerprint": (preprocessing or {}).get("dataset", {}).get("fingerprint"),
         "seed": int(seed) if seed is not None else None,

@@ -20,6 +20,11 @@ call (the table: of the vocabulary), padded with zeros and False.
 ``source="onehot"`` is the "w/o text retrieval" ablation (Table V): no label text, no tokenizer; the
 class index as a one-hot vector is mapped by a learned linear embedding (``nn.Embedding``, the same
 map) to one input position of the encoder and encoded by its transformer and final norm.
+
+Table-only mode (``encoder=None``, ``table_dim=D``): the inference-only artifacts' label embedder. It has
+no text tower and no parameters, only the fixed tables (non-persistent buffers, so they move with the
+module) that ``set_table`` installs from an artifact's ``text_table.safetensors``; it serves eval-mode
+lookups only and refuses training-mode calls (there is no tower to train or to recompute the table with).
 """
 
 from __future__ import annotations
@@ -69,31 +74,78 @@ def text_encoder_from_args(
 class LabelEmbedder(nn.Module):
     """Embeddings ``(*shape, D)`` for label indices ``(*shape)`` into ``texts`` (see the module doc)."""
 
-    def __init__(self, encoder: TextEncoder, texts: list[str], source: str = "text") -> None:
+    def __init__(
+        self,
+        encoder: TextEncoder | None,
+        texts: list[str],
+        source: str = "text",
+        table_dim: int | None = None,
+        context_length: int = TextEncoder.context_length,
+    ) -> None:
         super().__init__()
         if source not in ("text", "onehot"):
             raise ValueError(f"text_source must be 'text' or 'onehot', got {source!r}")
         if not texts:
             raise ValueError("the label vocabulary is empty: label_maps gave no texts")
+        if (encoder is None) == (table_dim is None):
+            raise ValueError("LabelEmbedder needs exactly one of a text encoder and table_dim (table-only)")
         self.encoder = encoder
         self.source = source
         self.vocab_size = len(texts)
-        self.output_dim = encoder.output_dim
+        self.table_only = encoder is None
+        self.output_dim = table_dim if encoder is None else encoder.output_dim
+        self.context_length = context_length if encoder is None else encoder.context_length
         self.texts = list(texts)
         self._token_keys: list[str] = []
+        self._table: Tensor | None = None
+        self._token_table: tuple[Tensor, Tensor] | None = None
+        self._context_checked = False
+        if self.table_only:
+            for name in ("fixed_table", "fixed_token_features", "fixed_token_mask"):
+                self.register_buffer(name, None, persistent=False)
+            return
         if source == "text":
             for key, value in encoder.tokenize(list(texts)).items():
                 self.register_buffer(f"tokens_{key}", value, persistent=False)
                 self._token_keys.append(key)
         else:
             self.onehot = nn.Embedding(len(texts), encoder.embed_width)
-        self._table: Tensor | None = None
-        self._token_table: tuple[Tensor, Tensor] | None = None
-        self._context_checked = False
 
     @property
     def frozen(self) -> bool:
         return not any(p.requires_grad for p in self.parameters())
+
+    def set_table(
+        self, table: Tensor, token_features: Tensor | None = None, token_mask: Tensor | None = None
+    ) -> None:
+        """Install precomputed tables (``(K, D)``; token-level ``(K, S, D)`` and ``(K, S)``): a table-only
+        embedder's fixed buffers, else the cache (recomputed from the encoder when stale)."""
+        if table.shape != (self.vocab_size, self.output_dim):
+            raise ValueError(
+                f"text table of shape {tuple(table.shape)} for a vocabulary of {self.vocab_size} labels of "
+                f"width {self.output_dim}"
+            )
+        tokens = None if token_features is None else (token_features, token_mask.bool())
+        if self.table_only:
+            self.fixed_table = table
+            self.fixed_token_features, self.fixed_token_mask = tokens or (None, None)
+        else:
+            self._table, self._token_table = table, tokens
+
+    def _refuse_training(self) -> None:
+        raise RuntimeError(
+            "this network has no text tower (an inference-only artifact: its label embeddings are a fixed "
+            "table), so it cannot be trained; fine-tune the full artifact (saved without inference=True)"
+        )
+
+    def _fixed(self, name: str) -> Tensor:
+        value = getattr(self, name)
+        if value is None:
+            raise RuntimeError(
+                "this table-only label embedder has no table installed: load the model with "
+                "sasi_zoo.from_pretrained (it reads text_table.safetensors)"
+            )
+        return value
 
     def encode_ids(self, ids: Tensor) -> Tensor:
         """Encode the (distinct) vocabulary indices ``ids`` ``(U,) -> (U, D)``."""
@@ -104,6 +156,8 @@ class LabelEmbedder(nn.Module):
 
     def table(self) -> Tensor:
         """The embeddings of the whole vocabulary, computed once without gradients, encoder in eval mode."""
+        if self.table_only:
+            return self._fixed("fixed_table")
         device = self.encoder_device()
         if self._table is None or self._table.device != device:
             ids = torch.arange(self.vocab_size, device=device)
@@ -122,6 +176,8 @@ class LabelEmbedder(nn.Module):
 
     def token_table(self) -> tuple[Tensor, Tensor]:
         """Token features and masks of the whole vocabulary (as ``table``), padded to its longest label."""
+        if self.table_only:
+            return self._fixed("fixed_token_features"), self._fixed("fixed_token_mask")
         device = self.encoder_device()
         if self._token_table is None or self._token_table[0].device != device:
             ids = torch.arange(self.vocab_size, device=device)
@@ -145,7 +201,9 @@ class LabelEmbedder(nn.Module):
                 "token-level text features need text_source='text' (one-hot classes have no tokens)"
             )
         self._check_range(labels)
-        if not self._context_checked:
+        if self.table_only and self.training:
+            self._refuse_training()
+        if not self._context_checked and not self.table_only:
             self._check_context()
             self._context_checked = True
         if not self.training or self.frozen:
@@ -177,6 +235,8 @@ class LabelEmbedder(nn.Module):
 
     def forward(self, labels: Tensor) -> Tensor:
         self._check_range(labels)
+        if self.table_only and self.training:
+            self._refuse_training()
         if not self.training or self.frozen:
             return self.table()[labels]
         self._table = self._token_table = None  # a training step changes the weights: the tables are stale
