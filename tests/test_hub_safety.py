@@ -170,3 +170,25 @@ def test_checkpoint_with_model_args_that_do_not_build(tmp_path):
     )
     err = _load_error(ckpt, r"bad\.ckpt: model_args do not build 'fact': TypeError")
     assert isinstance(err.__cause__, TypeError)
+
+
+@pytest.mark.parametrize(
+    ("damaged", "match"), [("config.json", "not valid JSON"), ("model.safetensors", "damaged")]
+)
+def test_damaged_hub_snapshot_names_the_file(saved_folder, tmp_path, damaged, match):
+    """A cached Hub download (offline: huggingface_hub reads the local cache) damaged after the download."""
+    import shutil
+
+    from sasi_zoo.hub import ZooArtifact
+
+    repo = tmp_path / "models--org--tiny"
+    snapshot = Path(shutil.copytree(saved_folder, repo / "snapshots" / ("a" * 40)))
+    (repo / "refs").mkdir()
+    (repo / "refs" / "main").write_text("a" * 40)
+    assert ZooArtifact.from_pretrained("org/tiny", cache_dir=tmp_path).pretrained_config
+    raw = (snapshot / damaged).read_bytes()
+    (snapshot / damaged).write_bytes(raw[:50])
+    with pytest.raises(ArtifactError, match=f"{damaged}.*{match}") as info:
+        ZooArtifact.from_pretrained("org/tiny", cache_dir=tmp_path)
+    assert damaged in str(info.value) and ("org/tiny" in str(info.value) or str(snapshot) in str(info.value))
+    assert info.value.__cause__ is not None

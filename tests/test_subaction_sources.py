@@ -214,3 +214,18 @@ def test_segmenter_skips_unsegmented_sequences(tmp_path):
     loss = task.training_step(batch, 0)
     assert torch.isfinite(loss) and loss > 0
     assert task.training_step(only_unsegmented, 0) is None
+
+
+def test_segmenter_resampling_follows_the_data_layers_nearest_frame_rule() -> None:
+    import numpy as np
+
+    from sasi_zoo.data.samples import nearest_indices
+    from sasi_zoo.models.sasi_pipeline import nearest_frames, resampled_length
+
+    for src, dst in ((500, 250), (48, 64), (64, 48), (7, 3), (3, 7)):
+        idx = nearest_frames(src, dst)
+        assert idx.tolist() == nearest_indices(src, dst).tolist()
+        for valid in range(1, src + 1):  # the resampled frames that show only observed input, at least one
+            expected = max(1, int(np.sum(idx.numpy() < valid)))
+            assert resampled_length(valid, src, dst) == expected
+            assert int(resampled_length(torch.tensor([valid]), src, dst)) == expected

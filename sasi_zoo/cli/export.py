@@ -16,10 +16,7 @@ from __future__ import annotations
 import argparse
 import sys
 
-from sasi_zoo.data.problems import BabelDataError
-from sasi_zoo.inference.preprocess import InputError
-
-USER_ERRORS = (FileNotFoundError, BabelDataError, InputError, NotImplementedError)
+from sasi_zoo.cli._errors import USER_ERRORS
 
 
 def parse_args(argv: list[str]) -> argparse.Namespace:

@@ -182,7 +182,8 @@ class SasiCLI(LightningCLI):
         try:
             super().parse_arguments(parser, args)
         except ArgumentError as error:
-            options = [o for p in [parser, *self._subcommand_parsers.values()] for o in _option_names(p)]
+            parsers = [parser, *getattr(self, "_subcommand_parsers", {}).values()]
+            options = [o for p in parsers for o in _option_names(p)]
             raise CLIError(explain_parse_error(str(error), options)) from None
         subcommand = self.config.get("subcommand")
         if subcommand and self.config[subcommand].get("ckpt_path") == "last":

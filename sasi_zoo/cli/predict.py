@@ -16,13 +16,10 @@ import sys
 from pathlib import Path
 from typing import Any
 
+from sasi_zoo.cli._errors import USER_ERRORS
 from sasi_zoo.core.io import atomic_write_text
-from sasi_zoo.data.problems import BabelDataError
-from sasi_zoo.inference.preprocess import InputError
 
 DEFAULT_RATIOS = (0.25, 0.5, 0.75, 1.0)
-
-USER_ERRORS = (FileNotFoundError, BabelDataError, InputError, NotImplementedError)
 
 
 def parse_args(argv: list[str]) -> argparse.Namespace:

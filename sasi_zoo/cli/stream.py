@@ -18,14 +18,12 @@ from typing import Any
 
 import numpy as np
 
+from sasi_zoo.cli._errors import USER_ERRORS
 from sasi_zoo.core.io import atomic_write_bytes
 from sasi_zoo.data.motion import TARGET_FPS
-from sasi_zoo.data.problems import BabelDataError
-from sasi_zoo.inference.preprocess import InputError, check_joints, load_recording
+from sasi_zoo.inference.preprocess import check_joints, load_recording
 
 MAX_PLOTTED = 6
-
-USER_ERRORS = (FileNotFoundError, BabelDataError, InputError, NotImplementedError)
 
 
 def parse_args(argv: list[str]) -> argparse.Namespace:

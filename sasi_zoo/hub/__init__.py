@@ -6,6 +6,7 @@
 * ``checkpoint``, ``safe_load``: training checkpoints, read with ``weights_only=True`` only.
 * ``cards``: model cards; ``pretrained_cfgs``: ``name.tag`` configs; ``export``: a folder from a run;
   ``checkpoints_doc``: the generated ``checkpoints.md``.
+* ``errors``: ``ArtifactError``, every load failure of a damaged folder, snapshot or checkpoint.
 """
 
 from sasi_zoo.hub.errors import ArtifactError

@@ -30,7 +30,9 @@ that changes the label texts is refused).
 (``tests/test_hub_inference.py`` states the tolerance).
 
 Loading is strict: a missing or unexpected weight is an error, except for the classifier when
-``num_classes`` is overridden (re-initialised, every other weight loaded and checked).
+``num_classes`` is overridden (re-initialised, every other weight loaded and checked). A damaged folder (a
+cut or non-UTF-8 ``config.json``, ``model_args`` that do not build, a cut safetensors file, weights of the
+wrong shape) is an ``ArtifactError`` naming the file, the original exception chained (issue 13).
 """
 
 from __future__ import annotations

@@ -29,8 +29,16 @@ PREPROCESSING_KEY = "preprocessing"  # written by sasi_zoo.tasks.callbacks.DataS
 
 def checkpoint_hparams(ckpt: dict[str, Any], path: Path) -> dict[str, Any]:
     hparams = ckpt.get("hyper_parameters") or {}
-    if "model" not in hparams or "state_dict" not in ckpt:
-        raise ArtifactError(f"{path}: not a sasi_zoo training checkpoint (no 'model' in its hyper-parameters)")
+    if (
+        not isinstance(hparams, dict)
+        or "model" not in hparams
+        or not isinstance(ckpt.get("state_dict"), dict)
+    ):
+        raise ArtifactError(
+            f"{path}: not a sasi_zoo training checkpoint (no 'model' in its hyper-parameters)"
+        )
+    if not isinstance(hparams.get("model_args") or {}, dict):
+        raise ArtifactError(f"{path}: its hyper-parameter 'model_args' is not a mapping; the file is damaged")
     return dict(hparams)
 
 

@@ -41,8 +41,9 @@ from torch import Tensor, nn
 
 from sasi_zoo.core.batch import NONE_INDEX
 from sasi_zoo.core.io import atomic_write_bytes
+from sasi_zoo.inference.recognizer import module_device
 from sasi_zoo.models.fusion.mlp import SubActionMLP
-from sasi_zoo.models.sasi_pipeline import SASIPipeline
+from sasi_zoo.models.sasi_pipeline import SASIPipeline, nearest_frames, resampled_length
 
 
 def sub_action_slots(frame_labels: Tensor, max_sub_actions: int) -> tuple[Tensor, Tensor]:
@@ -116,9 +117,8 @@ class ExportableSASI(nn.Module):
         nf, t = self.segmenter_frames, self.num_frames
         if not nf or nf == t:
             return x_obs
-        idx = torch.arange(nf, device=x.device) * t // nf
-        seg_len = (x_obs.shape[2] * nf + t - 1) // t
-        return x[:, :, idx][:, :, :seg_len]
+        idx = nearest_frames(t, nf, x.device)
+        return x[:, :, idx][:, :, : resampled_length(x_obs.shape[2], t, nf)]
 
     def frame_labels(self, x_seg: Tensor) -> Tensor:
         seg = self.segmenter
@@ -143,7 +143,7 @@ def export_module(
     model: nn.Module, num_frames: int
 ) -> tuple[nn.Module, tuple[Tensor, ...], tuple, list, list]:
     """The module to trace, example inputs, dynamic shapes, and the input and output names."""
-    device = next(model.parameters()).device
+    device = module_device(model)
     c = int(getattr(model, "in_channels", 0) or 0)
     if isinstance(model, SASIPipeline):
         c = int(model.sasi.backbone.in_channels)

@@ -27,28 +27,13 @@ from typing import Any
 import yaml
 
 from sasi_zoo.core.io import atomic_write_json, atomic_write_text
+from sasi_zoo.core.provenance import git_commit
 from sasi_zoo.leaderboard.budgets import Budget, apply_budget
 from sasi_zoo.leaderboard.suites import Run
 
 DONE = "DONE.json"
 RESULTS = "test_results.json"
 THREAD_ENV = ("OMP_NUM_THREADS", "MKL_NUM_THREADS")
-
-
-def git_commit(repo: Path) -> str | None:
-    """The checked-out commit of ``repo`` (with ``+dirty`` when it has uncommitted changes), or None."""
-    try:
-        head = subprocess.run(["git", "-C", str(repo), "rev-parse", "HEAD"], capture_output=True, text=True)
-        dirty = subprocess.run(
-            ["git", "-C", str(repo), "status", "--porcelain", "--untracked-files=no"],
-            capture_output=True,
-            text=True,
-        )
-    except OSError:
-        return None
-    if head.returncode:
-        return None
-    return head.stdout.strip() + ("+dirty" if dirty.stdout.strip() else "")
 
 
 def default_repo() -> Path:
@@ -190,7 +175,7 @@ class Runner:
         notify = progress or (lambda *_: None)
         outcomes: dict[str, Outcome] = {}
         pending = list(self.runs)
-        active: dict[str, tuple[subprocess.Popen, float]] = {}
+        active: dict[str, tuple[Any, float]] = {}
         while pending or active:
             for run in list(pending):
                 if self.is_done(run):
@@ -277,7 +262,8 @@ class Runner:
         except SystemExit as err:
             code = err.code if isinstance(err.code, int) else 1
         except Exception as err:  # a failed run is reported and the plan goes on
-            (folder / "run.log").open("a").write(f"\n{type(err).__name__}: {err}\n")
+            with open(folder / "run.log", "a") as log:
+                log.write(f"\n{type(err).__name__}: {err}\n")
         return self._finish(run, code, time.time() - started)
 
     def _finish(self, run: Run, code: int, seconds: float) -> Outcome:

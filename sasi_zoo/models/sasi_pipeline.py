@@ -7,10 +7,26 @@ SASI model is this module, so that one folder maps a skeleton prefix to logits. 
 
 from __future__ import annotations
 
+from typing import Any
+
 import torch
 from torch import Tensor, nn
 
 from sasi_zoo.core.batch import IGNORE_INDEX
+
+
+def nearest_frames(src: int, dst: int, device: torch.device | None = None) -> Tensor:
+    """Indices into ``src`` frames of ``dst`` output frames by the data layer's nearest-neighbour rule
+    (``sasi_zoo.data.samples.nearest_indices``: frame ``j`` is source ``floor((j + 0.5) src / dst)``)."""
+    j = torch.arange(dst, device=device)
+    return ((2 * j + 1) * src // (2 * dst)).clamp(max=src - 1)
+
+
+def resampled_length(valid_len: Any, src: int, dst: int) -> Any:
+    """How many of the ``dst`` resampled frames show only the first ``valid_len`` of ``src`` frames (at least
+    one): the ``j`` with ``(2j + 1) src < 2 valid_len dst``. Works on ints and on tensors."""
+    count = (2 * valid_len * dst - src - 1) // (2 * src) + 1
+    return count.clamp(1, dst) if isinstance(count, Tensor) else min(max(count, 1), dst)
 
 
 @torch.no_grad()
@@ -20,17 +36,17 @@ def segment_prefix(
     """The segmenter's ``{sub_labels, sub_mask, frame_labels}`` on the observed prefix of ``x``.
 
     When the segmenter was trained on another frame count ``num_frames`` than ``x`` has, ``x`` is resampled to
-    it (nearest frame, as the data's own interpolation) and the frame labels are mapped back; the order of
-    the sub-actions is unchanged.
+    it by the data's own nearest-frame rule (:func:`nearest_frames`; only resampled frames that show observed
+    input count as observed) and the frame labels are mapped back the same way; the order of the
+    sub-actions is unchanged.
     """
     t = x.shape[2]
     if not num_frames or num_frames == t:
         out = segmenter.predict_sub_actions(x, valid_len)
         return {**out, "sub_mask": out["sub_mask"].bool()}
-    idx = torch.arange(num_frames, device=x.device) * t // num_frames
-    seg_len = ((valid_len * num_frames + t - 1) // t).clamp(1, num_frames)
-    out = segmenter.predict_sub_actions(x[:, :, idx], seg_len)
-    back = torch.arange(t, device=x.device) * num_frames // t
+    idx = nearest_frames(t, num_frames, x.device)
+    out = segmenter.predict_sub_actions(x[:, :, idx], resampled_length(valid_len, t, num_frames))
+    back = nearest_frames(num_frames, t, x.device)
     observed = torch.arange(t, device=x.device) < valid_len[:, None]
     frame_labels = out["frame_labels"][:, back].masked_fill(~observed, IGNORE_INDEX)
     return {"sub_labels": out["sub_labels"], "sub_mask": out["sub_mask"].bool(), "frame_labels": frame_labels}

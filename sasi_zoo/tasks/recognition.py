@@ -18,7 +18,6 @@ DataModule's ``num_classes`` and ``in_channels``; everything the task adds is tr
 from __future__ import annotations
 
 import os
-import subprocess
 from collections.abc import Sequence
 from datetime import datetime, timezone
 from pathlib import Path
@@ -32,6 +31,7 @@ from torch import Tensor, nn
 import sasi_zoo
 from sasi_zoo.core.batch import IGNORE_INDEX
 from sasi_zoo.core.io import atomic_write_json
+from sasi_zoo.core.provenance import git_commit
 from sasi_zoo.metrics import recognition_metrics
 from sasi_zoo.models.backbones.base import count_parameters
 from sasi_zoo.models.registry import create_model
@@ -76,24 +76,6 @@ def run_provenance(task: pl.LightningModule) -> dict[str, Any]:
         "git_commit": git_commit(),
         "time": datetime.now(timezone.utc).isoformat(timespec="seconds"),
     }
-
-
-def git_commit() -> str | None:
-    """The commit of the sasi_zoo checkout (with ``+dirty`` for local changes), or None outside git."""
-    repo = Path(__file__).resolve().parents[2]
-    try:
-        commit = subprocess.run(
-            ["git", "-C", str(repo), "rev-parse", "HEAD"], capture_output=True, text=True, timeout=10
-        )
-        if commit.returncode != 0:
-            return None
-        status = subprocess.run(
-            ["git", "-C", str(repo), "status", "--porcelain", "--untracked-files=no"],
-            capture_output=True, text=True, timeout=10,
-        )  # fmt: skip
-    except (OSError, subprocess.SubprocessError):
-        return None
-    return commit.stdout.strip() + ("+dirty" if status.stdout.strip() else "")
 
 
 def write_test_results(
