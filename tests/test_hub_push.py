@@ -141,3 +141,24 @@ def test_recipe_trained_sasi_goes_run_push_hub_from_pretrained(tiny_babel_root, 
     card = ModelCard(hub.repos["zoo/recipe-sasi"].files["README.md"].decode())
     top1 = {r.metric_config: r.metric_value for r in card.data.eval_results}
     assert top1 == {tag: round(100 * v["top1"], 2) for tag, v in results["metrics"].items()}
+
+    # last step: `predict` on a user's joints file, from the Hub artifact, gives the probabilities the run's
+    # own task computes on the DataModule's tensor of that recording
+    from sasi_zoo.data import BabelDataModule
+
+    data = BabelDataModule(
+        root=str(tiny_babel_root), cache_dir=str(tmp_path / "cache"), merge_threshold=None, num_frames=16
+    )
+    item = data.dataset("test", 1.0)[0]
+    records = json.loads((tiny_babel_root / "babel_v1.0_release" / "val.json").read_text())
+    motion = tiny_babel_root / "motion" / records[str(int(item["sid"]))]["feat_p"]
+    out = tmp_path / "preds.jsonl"
+    predict = ["predict", "--checkpoint", "zoo/recipe-sasi", "--input", str(motion), "--ratios", "1"]
+    assert main([*predict, "--top-k", "3", "--out", str(out)]) == 0
+    (line,) = [json.loads(x) for x in out.read_text().splitlines()]
+    probs = task_logits(task, item["x"][None], item["valid_len"][None]).softmax(-1)[0]
+    top = probs.topk(3)
+    names = task.hparams.label_maps["actions"]
+    assert [name for name, _ in line["top_k"]] == [names[i] for i in top.indices.tolist()]
+    assert [p for _, p in line["top_k"]] == pytest.approx(top.values.tolist(), abs=1e-6)
+
