@@ -16,7 +16,7 @@ from __future__ import annotations
 import argparse
 import sys
 
-from sasi_zoo.cli._errors import USER_ERRORS
+from sasi_zoo.cli._errors import run_command
 
 
 def parse_args(argv: list[str]) -> argparse.Namespace:
@@ -32,12 +32,7 @@ def parse_args(argv: list[str]) -> argparse.Namespace:
 
 
 def main(argv: list[str] | None = None) -> int:
-    args = parse_args(list(sys.argv[1:] if argv is None else argv))
-    try:
-        return run(args)
-    except USER_ERRORS as error:  # bad input: one line, not a traceback
-        print(f"error: {error}", file=sys.stderr)
-        return 2
+    return run_command(parse_args, run, argv)
 
 
 def run(args: argparse.Namespace) -> int:

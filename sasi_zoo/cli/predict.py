@@ -16,7 +16,7 @@ import sys
 from pathlib import Path
 from typing import Any
 
-from sasi_zoo.cli._errors import USER_ERRORS
+from sasi_zoo.cli._errors import run_command
 from sasi_zoo.core.io import atomic_write_text
 
 DEFAULT_RATIOS = (0.25, 0.5, 0.75, 1.0)
@@ -76,12 +76,7 @@ def predict_records(
 
 
 def main(argv: list[str] | None = None) -> int:
-    args = parse_args(list(sys.argv[1:] if argv is None else argv))
-    try:
-        return run(args)
-    except USER_ERRORS as error:  # bad input: one line, not a traceback
-        print(f"error: {error}", file=sys.stderr)
-        return 2
+    return run_command(parse_args, run, argv)
 
 
 def run(args: argparse.Namespace) -> int:

@@ -18,7 +18,7 @@ from typing import Any
 
 import numpy as np
 
-from sasi_zoo.cli._errors import USER_ERRORS
+from sasi_zoo.cli._errors import run_command
 from sasi_zoo.core.io import atomic_write_bytes
 from sasi_zoo.data.motion import TARGET_FPS
 from sasi_zoo.inference.preprocess import check_joints, load_recording
@@ -106,12 +106,7 @@ def plot_timeline(timeline: list[dict[str, Any]], class_name: Any, out: str | Pa
 
 
 def main(argv: list[str] | None = None) -> int:
-    args = parse_args(list(sys.argv[1:] if argv is None else argv))
-    try:
-        return run(args)
-    except USER_ERRORS as error:  # bad input: one line, not a traceback
-        print(f"error: {error}", file=sys.stderr)
-        return 2
+    return run_command(parse_args, run, argv)
 
 
 def run(args: argparse.Namespace) -> int:

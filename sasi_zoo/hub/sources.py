@@ -16,6 +16,7 @@ import torch
 from torch import nn
 
 from sasi_zoo.hub.artifact import CONFIG_NAME
+from sasi_zoo.hub.errors import ArtifactError
 
 HUB_ID = re.compile(r"^[A-Za-z0-9][\w.-]*/[\w.-]+(@[\w./-]+)?$")
 PATH_SUFFIXES = (".ckpt", ".pt", ".pth", ".safetensors", ".json", ".bin")
@@ -53,7 +54,7 @@ def from_pretrained(
     if _looks_like_path(text):
         raise FileNotFoundError(f"{text}: file not found (no such file or folder)")
     if not HUB_ID.match(text):
-        raise ValueError(
+        raise ArtifactError(
             f"{text!r} is not a model folder, a .ckpt file, a pretrained id (sasi_zoo.list_models(pretrained="
             "True)) or a Hub repository id ORG/NAME[@REVISION]"
         )
