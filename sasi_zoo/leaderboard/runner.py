@@ -116,6 +116,7 @@ class Runner:
         self.jobs = jobs
         self.repo = Path(repo) if repo is not None else default_repo()
         self.by_name = {r.name: r for r in runs}
+        self.commit_at_start: dict[str, str | None] = {}  # the code a run trained with, not at its end
 
     # --- where things are ------------------------------------------------------------------------
     def folder(self, run: Run) -> Path:
@@ -226,6 +227,7 @@ class Runner:
         folder = self.folder(run)
         folder.mkdir(parents=True, exist_ok=True)
         argv = self.argv(run)
+        self.commit_at_start[run.name] = git_commit(self.repo)
         if "fork" in multiprocessing.get_all_start_methods():
             import sasi_zoo.cli.lightning_cli  # noqa: F401 - imported before the fork, shared by every child
 
@@ -251,6 +253,7 @@ class Runner:
         folder.mkdir(parents=True, exist_ok=True)
         started = time.time()
         code = 1
+        self.commit_at_start[run.name] = git_commit(self.repo)
         try:
             argv = self.argv(run)
             with (
@@ -286,7 +289,7 @@ class Runner:
             "needs": list(run.needs),
             "seed": run.seed,
             "config": str(self.folder(run) / "recipe.yaml"),
-            "commit": git_commit(self.repo),
+            "commit": self.commit_at_start.get(run.name),
             "finished": datetime.now(timezone.utc).isoformat(timespec="seconds"),
             "seconds": round(seconds, 1),
             "data_root": self.data_root,
