@@ -71,8 +71,10 @@ def plot_table1(table: Table, out: Path) -> Path:
         ax.set_xticks(X)
         ax.grid(alpha=0.3)
     axes[0].set_ylabel("top-1 (%)")
-    if axes[-1].get_legend_handles_labels()[0]:
-        axes[-1].legend(fontsize=7, loc="lower right")
+    for ax in axes:  # one legend, on the first panel that has lines
+        if ax.get_legend_handles_labels()[0]:
+            ax.legend(fontsize=7, loc="lower right")
+            break
     return _save(fig, out / "table1_or.png")
 
 
