@@ -18,7 +18,7 @@ from typing import Any
 
 from sasi_zoo.core.io import atomic_write_json, atomic_write_text
 from sasi_zoo.leaderboard.runner import DONE, Runner
-from sasi_zoo.leaderboard.suites import EACH_OR, FUSIONS, SEGACC, TABLE1_MODELS, TABLE5, Run
+from sasi_zoo.leaderboard.suites import EACH_OR, SEGACC, TABLE1_MODELS, Run
 
 RATIOS = ("or25", "or50", "or75", "or100")
 NAMES = {
@@ -283,41 +283,40 @@ def table3(c: Collector) -> Table:
     )
 
 
-def table4(c: Collector) -> Table:
-    paper = paper_results()["table4"]["rows"]
+def _ablation_table(
+    c: Collector, name: str, title: str, header: list[str], names: dict[str, str], full: str
+) -> Table:
+    """Tables IV and V: one row per ablation recipe, top-1 at OR 100 %; the row ``full`` is Table I's SASI."""
+    paper = paper_results()[name]["rows"]
     rows, numbers, used = [], {}, []
-    for fusion in FUSIONS:
-        row = "sasi_ctrgcn/or100" if fusion == "fusion_xattn_res" else f"{fusion}/or100"
+    for key in names:
+        row = "sasi_ctrgcn/or100" if key == full else f"{key}/or100"
         cell = c.cell(row, "or100")
-        rows.append([FUSION_NAMES[fusion], cell.text(), f"{paper[fusion]:.2f}"])
-        numbers[fusion] = cell.json()
+        rows.append([names[key], cell.text(), f"{paper[key]:.2f}"])
+        numbers[key] = cell.json()
         used.append(row)
-    return Table(
+    return Table(name, title, header, rows, numbers, c.provenance(used))
+
+
+def table4(c: Collector) -> Table:
+    return _ablation_table(
+        c,
         "table4",
         "Table IV: fusion strategies (top-1 at OR 100 %)",
         ["Fusion Method", "Acc. (%) ours", "paper"],
-        rows,
-        numbers,
-        c.provenance(used),
+        FUSION_NAMES,
+        "fusion_xattn_res",
     )
 
 
 def table5(c: Collector) -> Table:
-    paper = paper_results()["table5"]["rows"]
-    rows, numbers, used = [], {}, []
-    for name in TABLE5:
-        row = "sasi_ctrgcn/or100" if name == "full" else f"{name}/or100"
-        cell = c.cell(row, "or100")
-        rows.append([TABLE5_NAMES[name], cell.text(), f"{paper[name]:.2f}"])
-        numbers[name] = cell.json()
-        used.append(row)
-    return Table(
+    return _ablation_table(
+        c,
         "table5",
         "Table V: semantic loss and text retrieval (top-1 at OR 100 %)",
         ["Method", "Recognition Acc. (%) ours", "paper"],
-        rows,
-        numbers,
-        c.provenance(used),
+        TABLE5_NAMES,
+        "full",
     )
 
 
