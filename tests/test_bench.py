@@ -138,3 +138,13 @@ def test_parameters_are_counted_although_the_bench_freezes_them(tmp_path):
     result = _run(tmp_path, "--models", "ctrgcn")
     expected = count_parameters(create_model("ctrgcn", **tiny_config("ctrgcn")))  # trainable, not frozen
     assert result["records"][0]["params"] == expected > 0
+
+
+def test_bench_reports_the_streaming_update_rate_of_sasi_and_the_reference(tmp_path):
+    result = _run(tmp_path, "--models", "sasi_ctrgcn", "--stream-rate", "10", "--stream-seconds", "1")
+    rows = {r["model"]: r for r in result["stream"]}
+    assert set(rows) == {"ctrgcn", "sasi_ctrgcn"}
+    for row in rows.values():
+        # 1 s of 30-fps motion at 10 updates per second of stream: 10 updates, each a real model run
+        assert row["updates"] == 10 and row["rate"] == 10 and row["stream_s"] == 1.0
+        assert row["updates_per_s"] > 0 and row["realtime_factor"] == pytest.approx(row["updates_per_s"] / 10)

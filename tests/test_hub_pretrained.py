@@ -19,12 +19,12 @@ REPO = Path(__file__).resolve().parent.parent
 @pytest.fixture()
 def folder_tag(tmp_path):
     torch.manual_seed(0)
-    net = sasi_zoo.create_model("ctrgcn", **tiny_config("ctrgcn")).eval()
-    sasi_zoo.save_pretrained(net, tmp_path / "ctrgcn.test_tiny")
+    net = sasi_zoo.create_model("agcn2s", **tiny_config("agcn2s")).eval()
+    sasi_zoo.save_pretrained(net, tmp_path / "agcn2s.test_tiny")
     cfg = PretrainedCfg(
-        model="ctrgcn",
+        model="agcn2s",
         tag="test_tiny",
-        source=f"folder:{tmp_path / 'ctrgcn.test_tiny'}",
+        source=f"folder:{tmp_path / 'agcn2s.test_tiny'}",
         recipe="recipes/quickstart.yaml",
         data="tiny test data",
         results={"or25": 10.0, "or50": 20.0, "or75": 30.0, "or100": 40.0},
@@ -44,23 +44,23 @@ def _same(a, b):
 
 def test_every_way_of_naming_a_tag_loads_it(folder_tag):
     net, cfg = folder_tag
-    assert "ctrgcn.test_tiny" in sasi_zoo.list_models(pretrained=True)
-    assert sasi_zoo.list_models("ctr*", pretrained=True) == ["ctrgcn.test_tiny"]
+    assert "agcn2s.test_tiny" in sasi_zoo.list_models(pretrained=True)
+    assert sasi_zoo.list_models("agcn*", pretrained=True) == ["agcn2s.test_tiny"]
     for model in (
-        sasi_zoo.create_model("ctrgcn", pretrained=True),
-        sasi_zoo.create_model("ctrgcn", pretrained="test_tiny"),
-        sasi_zoo.create_model("ctrgcn.test_tiny"),
-        sasi_zoo.from_pretrained("ctrgcn.test_tiny"),
+        sasi_zoo.create_model("agcn2s", pretrained=True),
+        sasi_zoo.create_model("agcn2s", pretrained="test_tiny"),
+        sasi_zoo.create_model("agcn2s.test_tiny"),
+        sasi_zoo.from_pretrained("agcn2s.test_tiny"),
     ):
         _same(net, model)
         assert model.pretrained_cfg is cfg and not model.training
-    tuned = sasi_zoo.create_model("ctrgcn", pretrained=True, num_classes=7)
+    tuned = sasi_zoo.create_model("agcn2s", pretrained=True, num_classes=7)
     assert tuned.fc.out_features == 7
 
 
 def test_missing_tags_are_clear_errors(folder_tag):
-    with pytest.raises(KeyError, match="no pretrained weights ctrgcn.nope; available: ctrgcn.test_tiny"):
-        sasi_zoo.create_model("ctrgcn", pretrained="nope")
+    with pytest.raises(KeyError, match="no pretrained weights agcn2s.nope; available: agcn2s.test_tiny"):
+        sasi_zoo.create_model("agcn2s", pretrained="nope")
     with pytest.raises(KeyError, match="no pretrained weights for 'stgcn'"):
         sasi_zoo.create_model("stgcn", pretrained=True)
     with pytest.raises(ValueError, match="must be hf-hub"):
@@ -73,7 +73,7 @@ def test_a_tag_whose_folder_holds_another_model_is_refused(folder_tag, tmp_path)
     cfg = PretrainedCfg("stgcn", "wrong", folder_tag[1].source, "r", "d")
     register_pretrained(cfg)
     try:
-        with pytest.raises(ValueError, match="holds a 'ctrgcn' model"):
+        with pytest.raises(ValueError, match="holds a 'agcn2s' model"):
             sasi_zoo.create_model("stgcn", pretrained="wrong")
     finally:
         unregister_pretrained(cfg.id)
@@ -87,4 +87,4 @@ def test_checkpoints_md_is_generated_from_the_configs():
 
 def test_checkpoints_md_lists_a_registered_tag(folder_tag):
     text = render_checkpoints_md()
-    assert "| `ctrgcn.test_tiny` (default) |" in text and "10.0 / 20.0 / 30.0 / 40.0" in text
+    assert "| `agcn2s.test_tiny` (default) |" in text and "10.0 / 20.0 / 30.0 / 40.0" in text

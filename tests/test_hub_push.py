@@ -161,4 +161,3 @@ def test_recipe_trained_sasi_goes_run_push_hub_from_pretrained(tiny_babel_root, 
     names = task.hparams.label_maps["actions"]
     assert [name for name, _ in line["top_k"]] == [names[i] for i in top.indices.tolist()]
     assert [p for _, p in line["top_k"]] == pytest.approx(top.values.tolist(), abs=1e-6)
-

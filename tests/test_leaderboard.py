@@ -11,7 +11,7 @@ import yaml
 
 from sasi_zoo.cli.leaderboard import main as leaderboard
 from sasi_zoo.leaderboard.budgets import BUDGETS, CPU_SCALE, apply_budget
-from sasi_zoo.leaderboard.report import Cell, Collector, table1, table3
+from sasi_zoo.leaderboard.report import Cell, Collector, findings, table1, table3
 from sasi_zoo.leaderboard.runner import DONE, Runner
 from sasi_zoo.leaderboard.suites import TABLE1_MODELS, Run, plan, recognition_run
 from sasi_zoo.models.registry import create_model
@@ -122,6 +122,35 @@ def test_tables_put_our_numbers_beside_the_papers(tmp_path: Path) -> None:
     assert t3.rows[0][1] == "60.00"
     paths = t1.write(tmp_path / "out")
     assert json.loads(paths[2].read_text())["numbers"]["ctrgcn"]["each_or"][3]["n"] == 2
+
+
+def test_findings_say_where_sasi_beats_its_backbone_and_name_the_best_early_one(
+    tmp_path: Path,
+) -> None:
+    runs = plan(["table1"], [0])
+    runner = Runner(runs, BUDGETS["cpu"], "/d", tmp_path)
+    by_name = {r.name: r for r in runs}
+
+    def four(*top1: float) -> dict[str, dict[str, float]]:
+        return {tag: {"top1": v} for tag, v in zip(("or25", "or50", "or75", "or100"), top1)}
+
+    _fake_done(runner, by_name["ctrgcn/or100/seed0"], four(0.1, 0.3, 0.5, 0.9))
+    _fake_done(runner, by_name["ctrgcn/cuts/seed0"], four(0.4, 0.6, 0.7, 0.8))
+    _fake_done(runner, by_name["sasi_ctrgcn/or100/seed0"], four(0.2, 0.3, 0.4, 0.95))
+    _fake_done(runner, by_name["sasi_ctrgcn/cuts/seed0"], four(0.5, 0.62, 0.65, 0.85))
+    _fake_done(runner, by_name["sasi_ctrgcn_gt/or100/seed0"], four(0.6, 0.9, 0.95, 0.99))
+    lines = findings(Collector(runner, runs))
+    assert lines[0] == (
+        "SASI + CTR-GCN against CTR-GCN, top-1 points: beats it at each OR 100% (+5.0), "
+        "trained 100% 25% (+10.0), "
+        "cuts 25% (+10.0), cuts 50% (+2.0), cuts 100% (+5.0); does not at trained 100% 50% (+0.0), "
+        "trained 100% 75% (-10.0), cuts 75% (-5.0)."
+    )
+    # best one-model-for-every-ratio row by mean top-1 at OR 25/50: SASI cuts (56; CTR-GCN cuts 50)
+    assert lines[1] == (
+        "Best early recognizer measured: SASI + CTR-GCN (cuts), top-1 50.0 / 62.0 at OR 25 / 50 %; the "
+        "ground-truth sub-action reference gets 60.0 / 90.0 (gap +10.0 / +28.0 points)."
+    )
 
 
 def test_dry_run_of_the_paper_budget_plans_full_size_runs(tmp_path: Path, capsys) -> None:

@@ -52,6 +52,20 @@ def markdown(payload: dict[str, Any]) -> str:
                 f"{c['latency_ms']:.1f} ({100 * c['share']:.0f} %)" for c in r["components"].values()
             )
             lines.append(f"| {r['model']} | {r['precision']} | {r['frames']} | {r['batch']} | {cells} |")
+    if payload.get("stream"):
+        lines += [
+            "",
+            "Streaming (`EarlyRecognizer`, 30-fps motion pushed as fast as it goes, one update per push), "
+            "fp32:",
+            "",
+            "| model | T | asked rate (Hz) | updates | sustained updates/s | x real time |",
+            "|---|---:|---:|---:|---:|---:|",
+        ]
+        for r in payload["stream"]:
+            lines.append(
+                f"| {r['model']} | {r['frames']} | {r['rate']:g} | {r['updates']} | "
+                f"{r['updates_per_s']:.1f} | {r['realtime_factor']:.2f} |"
+            )
     for note in payload.get("notes", []):
         lines += ["", note]
     return "\n".join(lines) + "\n"

@@ -55,6 +55,15 @@ def _parser() -> argparse.ArgumentParser:
         metavar="PATH",
         help="a checkout of Uason-Chen/CTR-GCN: time its model with our weights next to ours",
     )
+    p.add_argument(
+        "--stream-rate",
+        type=float,
+        default=None,
+        metavar="HZ",
+        help="also replay --stream-seconds of 30-fps motion through an EarlyRecognizer of every SASI model "
+        "and the reference at this update rate: the sustained updates per second (fp32, first T and batch)",
+    )
+    p.add_argument("--stream-seconds", type=float, default=5.0)
     p.add_argument("--json", type=Path, default=None, help="write the results here")
     p.add_argument("--markdown", type=Path, default=None, help="write the table here")
     return p
@@ -101,6 +110,8 @@ def main(argv: list[str]) -> int:
                 bf16 = p["used"] == "bf16"
                 for record in _run(subjects, device, bf16, args, matmul[p["used"]]):
                     payload["records"].append({**record, "precision": name, "precision_used": p["used"]})
+            if args.stream_rate and frames == args.frames[0] and batch == args.batch_size[0]:
+                payload["stream"] = _stream(subjects, args)
     _ratios(payload["records"], args.reference)
     print(report.markdown(payload))
     if args.json:
@@ -121,6 +132,29 @@ def _official(args: argparse.Namespace, subjects: list[Subject], payload: dict[s
         f"ctrgcn_official: {args.official_ctrgcn}, our weights, max |logit difference| {diff:.2e}"
     )
     return Subject("ctrgcn_official", net, ours.inputs, "backbone")
+
+
+def _stream(subjects: list[Subject], args: argparse.Namespace) -> list[dict[str, Any]]:
+    """The sustained update rate of an :class:`~sasi_zoo.EarlyRecognizer` on each SASI model and the
+    reference (``sasi_zoo.inference.early.benchmark_stream``: still motion pushed as fast as it goes)."""
+    from sasi_zoo.inference.early import EarlyRecognizer, benchmark_stream
+    from sasi_zoo.inference.recognizer import Recognizer
+
+    out = []
+    for s in subjects:
+        if s.kind != "sasi" and s.name != args.reference:
+            continue
+        x = s.inputs[0]
+        pre = {"num_frames": int(x.shape[2]), "use_timestamp": x.shape[1] == 4, "or_policy": "pad"}
+        early = EarlyRecognizer(Recognizer(s.module, preprocessing=pre), rate=args.stream_rate)
+        out.append(
+            {
+                "model": s.name,
+                "frames": pre["num_frames"],
+                **benchmark_stream(early, seconds=args.stream_seconds),
+            }
+        )
+    return out
 
 
 def _run(subjects: list[Subject], device: torch.device, bf16: bool, args, rate: float) -> list[dict]:

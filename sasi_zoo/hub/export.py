@@ -94,7 +94,12 @@ def _public_results(results: dict[str, Any] | None) -> dict[str, Any] | None:
 
 
 def _recipe_of(run: Path) -> str | None:
-    """``recipes/<name>.yaml`` for the default layout ``runs/<name>/version_<n>``, else None."""
-    if run.name.startswith("version_") and run.parent.parent.name == "runs":
+    """The recipe a run folder was trained from: ``recipes/<name>.yaml`` for the default layout
+    ``runs/<name>/version_<n>``, the leaderboard's ``recipe.yaml`` beside ``version_<n>``, else None."""
+    if not run.name.startswith("version_"):
+        return None
+    if (run.parent / "recipe.yaml").is_file():  # a leaderboard run: runs/<row>/<ratio>/seed<k>/recipe.yaml
+        return str(run.parent / "recipe.yaml")
+    if run.parent.parent.name == "runs":
         return f"recipes/{run.parent.name}.yaml"
     return None

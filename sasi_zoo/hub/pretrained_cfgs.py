@@ -49,8 +49,26 @@ class PretrainedCfg:
         return f"{self.model}.{self.tag}"
 
 
-# The shipped weights (the leaderboard run adds its tags here, each with its folder under sasi_zoo/weights).
-SHIPPED: tuple[PretrainedCfg, ...] = ()
+SYNTHETIC = "the synthetic benchmark (python -m sasi_zoo data synth, seed 0, 3000 sequences), test = val.json"
+CPU_BUDGET = (
+    "leaderboard cpu budget: widths / 4, 2 blocks per stage, T = 32, 20 epochs (sasi_zoo.leaderboard.budgets)"
+)
+
+# The shipped weights, each with its folder under sasi_zoo/weights (written by `python -m sasi_zoo push RUN
+# --no-upload --local-dir sasi_zoo/weights/NAME` from a leaderboard run); results are the run's test top-1.
+SHIPPED: tuple[PretrainedCfg, ...] = (
+    PretrainedCfg(
+        model="ctrgcn",
+        tag="synth_cpu",
+        source="folder:ctrgcn_synth_cpu",
+        recipe="results/synth/runs/ctrgcn/or100/seed0/recipe.yaml",
+        data=SYNTHETIC,
+        results={"or25": 8.01, "or50": 28.38, "or75": 53.09, "or100": 89.65},
+        num_parameters=72_700,
+        default=True,
+        notes=f"{CPU_BUDGET}; trained on 100 % of each sequence (the paper's protocol)",
+    ),
+)
 
 _PRETRAINED: dict[str, PretrainedCfg] = {cfg.id: cfg for cfg in SHIPPED}
 

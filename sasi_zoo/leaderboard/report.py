@@ -195,10 +195,70 @@ def table1(c: Collector) -> Table:
         "each OR: trained and tested at that ratio; trained 100%: the 100% run tested at 25/50/75%; "
         "cuts: our "
         "own protocol, trained on random observation cuts in [0.2, 1], tested at every ratio.",
+        *findings(c),
     ]
     return Table(
         "table1", "Table I: top-1 at observation ratios", header, rows, numbers, c.provenance(used), notes
     )
+
+
+BACKBONE_OF = {
+    "sasi_ctrgcn": "ctrgcn",
+    "sasi_blockgcn": "blockgcn",
+    "sasi_protogcn": "protogcn",
+    "gap_ctrgcn": "ctrgcn",
+}
+EARLY = ("or25", "or50")
+STREAMING = ("trained 100%", "cuts")  # one model for every ratio: usable when the ratio is not known
+
+
+def protocol_cells(c: Collector, model: str) -> dict[tuple[str, str], Cell]:
+    """Every measured Table I cell of ``model``: ``(protocol, ratio tag) -> Cell``."""
+    cells = {("each OR", t): c.cell(f"{model}/{t}", t) for t in RATIOS}  # or100: the 100 % run
+    cells.update({("trained 100%", t): c.cell(f"{model}/or100", t) for t in EACH_OR})
+    cells.update({("cuts", t): c.cell(f"{model}/cuts", t) for t in RATIOS})
+    return {k: v for k, v in cells.items() if v.mean is not None}
+
+
+def findings(c: Collector) -> list[str]:
+    """Plain statements computed from the cells: where each SASI (and GAP) row beats its backbone, the best
+    early recognizer (mean top-1 at OR 25 and 50 % of one model for every ratio: "each OR" needs the ratio
+    known in advance) and its gap to the ground-truth sub-action reference."""
+    lines = []
+    for model, base in BACKBONE_OF.items():
+        ours, theirs = protocol_cells(c, model), protocol_cells(c, base)
+        diffs = {k: ours[k].mean - theirs[k].mean for k in ours if k in theirs}
+        if not diffs:
+            continue
+        wins = [f"{p} {t[2:]}% ({d:+.1f})" for (p, t), d in diffs.items() if d > 0]
+        losses = [f"{p} {t[2:]}% ({d:+.1f})" for (p, t), d in diffs.items() if d <= 0]
+        lines.append(
+            f"{NAMES[model]} against {NAMES[base]}, top-1 points: beats it at "
+            f"{', '.join(wins) or 'no measured cell'}; does not at {', '.join(losses) or 'no measured cell'}."
+        )
+    early: list[tuple[float, str, str, list[float]]] = []
+    for model in TABLE1_MODELS:
+        cells = protocol_cells(c, model)
+        for protocol in STREAMING:
+            values = [cells[(protocol, t)].mean for t in EARLY if (protocol, t) in cells]
+            if len(values) == len(EARLY):
+                early.append((sum(values) / len(values), model, protocol, values))
+    if early:
+        _, model, protocol, values = max(early)
+        line = (
+            f"Best early recognizer measured: {NAMES[model]} ({protocol}), top-1 "
+            f"{' / '.join(f'{v:.1f}' for v in values)} at OR {' / '.join(t[2:] for t in EARLY)} %"
+        )
+        ref = protocol_cells(c, "sasi_ctrgcn_gt")  # trained on 100 %, tested at every ratio
+        ref_values = [ref[("trained 100%", t)].mean for t in EARLY if ("trained 100%", t) in ref]
+        if len(ref_values) == len(EARLY):
+            gaps = " / ".join(f"{r - v:+.1f}" for r, v in zip(ref_values, values))
+            line += (
+                f"; the ground-truth sub-action reference gets {' / '.join(f'{v:.1f}' for v in ref_values)} "
+                f"(gap {gaps} points)"
+            )
+        lines.append(line + ".")
+    return lines
 
 
 def table2(c: Collector) -> Table:
