@@ -11,7 +11,14 @@ import torch.nn.functional as F
 
 import sasi_zoo
 from sasi_zoo.core.batch import NONE_INDEX
-from sasi_zoo.inference.export import ExportableSASI, check_onnx, export_onnx, fact_probs, sub_action_slots
+from sasi_zoo.inference.export import (
+    ExportableSASI,
+    ExportableTDU,
+    check_onnx,
+    export_onnx,
+    fact_probs,
+    sub_action_slots,
+)
 from sasi_zoo.models.registry import create_model, tiny_config
 from sasi_zoo.models.sasi_pipeline import SASIPipeline
 
@@ -60,9 +67,9 @@ def test_traceable_fact_probs_equal_fact_inference():
             assert torch.equal(fact_probs(seg, outs), seg._probs(outs))
 
 
-@pytest.mark.parametrize("segmenter_frames", [None, 8])
-def test_exportable_sasi_is_the_pipeline_in_eager_mode(segmenter_frames):
-    pipe = tiny_sasi(segmenter_frames)
+@pytest.mark.parametrize(("segmenter_frames", "blocks"), [(None, "iu"), (8, "iu"), (None, "iuU"), (8, "iuU")])
+def test_exportable_sasi_is_the_pipeline_in_eager_mode(segmenter_frames, blocks):
+    pipe = tiny_sasi(segmenter_frames, blocks)
     wrapper = ExportableSASI(pipe, T)
     g = torch.Generator().manual_seed(2)
     with torch.no_grad():
@@ -74,15 +81,35 @@ def test_exportable_sasi_is_the_pipeline_in_eager_mode(segmenter_frames):
             assert torch.equal(sub_labels, ref["sub_labels"]) and torch.equal(sub_mask, ref["sub_mask"])
 
 
-def test_tdu_segmenter_is_refused_with_a_reason():
-    with pytest.raises(NotImplementedError, match="TDU"):
-        ExportableSASI(tiny_sasi(blocks="iuU"), T)
+def test_exportable_tdu_block_gives_the_blocks_outputs_on_many_and_one_segment():
+    seg = create_model("fact", **{**tiny_config("fact"), "num_sub_actions": 6, "blocks": "iuU"}).eval()
+    tdu = seg.blocks[-1]
+    exportable = ExportableTDU(tdu).eval()
+    g = torch.Generator().manual_seed(3)
+    with torch.no_grad():
+        for length in (1, 9, 40):
+            prev = seg.blocks[1](
+                seg.blocks[0](
+                    torch.randn(length, seg.blocks[0].frame_branch.in_map.in_channels, generator=g),
+                    seg.action_query,
+                ),
+                seg.action_query,
+            )
+            for frame_feat in (
+                prev.frame_feat,
+                prev.frame_feat.clone().index_fill_(1, torch.tensor([prev.frame_feat.shape[1] - 1]), 1e3),
+            ):
+                prev.frame_feat = frame_feat  # random labels (many segments), then one class on every frame
+                ref, got = tdu(prev, seg.action_query), exportable(prev, seg.action_query)
+                for name in ("frame_feat", "frame_clogit", "action_feat", "action_clogit", "a2f_attn"):
+                    torch.testing.assert_close(getattr(got, name), getattr(ref, name), rtol=0, atol=1e-6)
+                assert torch.equal(got.seg_id, ref.seg_id)
 
 
 def test_sasi_onnx_via_the_cli_matches_eager_in_onnxruntime(tmp_path, monkeypatch, capsys):
     from sasi_zoo.cli import export
 
-    pipe = tiny_sasi()
+    pipe = tiny_sasi(blocks="iuU")  # the default recipe's blocks: the last one is a TDU
     monkeypatch.setattr(sasi_zoo, "from_pretrained", lambda source, **kw: pipe)
     out = tmp_path / "sasi.onnx"
     assert export.main(["tiny", "--out", str(out), "--no-optimize"]) == 0

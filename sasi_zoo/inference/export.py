@@ -21,11 +21,13 @@ The eager code is not traceable as is; the graph computes the same values with f
 * SASI's ``fill_empty`` Python branch becomes a mask update; the text encoder is replaced by its cached
   table of the whole vocabulary (``LabelEmbedder.table``, a buffer of the graph).
 
-Matching (Hungarian) is a training-only step and is not part of inference. Not exportable: FACT's TDU
-update block (``"U"`` in ``blocks``), which pools frames into a data-dependent number of segments before a
-bidirectional GRU (``torch.export`` needs a concrete sequence length for the GRU; a size symbol for the
-segment count gets as far as the GRU and no further); such a segmenter raises a clear error (use
-``blocks`` of ``"i"`` and ``"u"`` only), and so does SASI with ``text_features="tokens"`` (not tried).
+Matching (Hungarian) is a training-only step and is not part of inference. FACT's TDU update block
+(``"U"`` in ``blocks``, the default recipe's last block) pools frames into a data-dependent number of
+segments before a bidirectional GRU; :class:`ExportableTDU` keeps one row per frame instead (segment ``s`` in
+row ``s``, the rows after the last segment padding): the forward GRU reads the rows in order, the backward GRU
+reads the segments reversed (a permutation that leaves the padding in place), and the tokens' attention over
+segments masks the padding, so every output equals the block's. SASI with ``text_features="tokens"`` is not
+exportable (not tried) and says so.
 """
 
 from __future__ import annotations
@@ -44,6 +46,8 @@ from sasi_zoo.core.io import atomic_write_bytes
 from sasi_zoo.inference.recognizer import module_device
 from sasi_zoo.models.fusion.mlp import SubActionMLP
 from sasi_zoo.models.sasi_pipeline import SASIPipeline, nearest_frames, resampled_length
+from sasi_zoo.models.segmenters.fact_blocks import BlockOut, UpdateBlockTDU
+from sasi_zoo.models.segmenters.fact_layers import add_pos, process_feature
 
 
 def sub_action_slots(frame_labels: Tensor, max_sub_actions: int) -> tuple[Tensor, Tensor]:
@@ -75,13 +79,66 @@ def fact_probs(fact: nn.Module, outs: list) -> Tensor:
     return torch.where(keep.any(), mixed, frame_p)
 
 
-def check_exportable_segmenter(segmenter: nn.Module) -> None:
-    kinds = getattr(segmenter, "blocks_kind", "")
-    if "U" in kinds:
-        raise NotImplementedError(
-            f"FACT with TDU update blocks ({kinds!r}) cannot be exported: the block pools frames into a "
-            "data-dependent number of segments; export a segmenter trained with blocks of 'i' and 'u' only"
+def _one_direction(gru: nn.GRU, suffix: str) -> nn.GRU:
+    """One direction (``""`` or ``"_reverse"``) of a one-layer bidirectional GRU as a GRU of its own."""
+    out = nn.GRU(gru.input_size, gru.hidden_size, num_layers=1, batch_first=True)
+    with torch.no_grad():
+        for name in ("weight_ih_l0", "weight_hh_l0", "bias_ih_l0", "bias_hh_l0"):
+            getattr(out, name).copy_(getattr(gru, name + suffix))
+    return out.to(gru.weight_ih_l0.device)
+
+
+class ExportableTDU(nn.Module):
+    """:class:`~sasi_zoo.models.segmenters.fact_blocks.UpdateBlockTDU` in fixed-shape ops (module
+    docstring): the same outputs, with one segment row per frame."""
+
+    def __init__(self, block: UpdateBlockTDU) -> None:
+        super().__init__()
+        self.cfg = block.cfg
+        self.gru_forward, self.gru_backward = (
+            _one_direction(block.seg_gru, ""),
+            _one_direction(block.seg_gru, "_reverse"),
         )
+        self.seg_out, self.f2a, self.action_branch = block.seg_out, block.f2a, block.action_branch
+        self.a2f, self.fuse, self.frame_branch = block.a2f, block.fuse, block.frame_branch
+
+    def forward(self, prev: BlockOut, query: Tensor) -> BlockOut:
+        c, feat = self.cfg.num_classes, prev.frame_feat
+        labels = feat[:, -c:].argmax(-1)
+        change = torch.cat([labels.new_ones(1, dtype=torch.bool), labels[1:] != labels[:-1]])
+        seg_id = change.long().cumsum(0) - 1
+        length = labels.shape[0]
+        sums = feat.new_zeros(length, feat.shape[1]).index_add(0, seg_id, feat)
+        counts = feat.new_zeros(length).index_add(0, seg_id, feat.new_ones(length)).clamp_min(1)
+        means = sums / counts[:, None]
+        row = torch.arange(length, device=feat.device)
+        valid = row < seg_id[-1:] + 1  # the rows that hold a segment
+        reverse = torch.where(valid, seg_id[-1:] - row, row)  # segments reversed, padding in place
+        forward_h = self.gru_forward(means[None])[0][0]
+        backward_h = self.gru_backward(means[reverse][None])[0][0][reverse]
+        seg_feat, seg_clogit = process_feature(
+            self.seg_out(torch.relu(torch.cat([forward_h, backward_h], -1))), c
+        )
+        f2a = self.f2a  # X2YMap with the padding rows masked out of the softmax over segments
+        f2a_logit = f2a.q(add_pos(prev.action_feat, query)) @ f2a.k(seg_feat).t() * f2a.scale
+        f2a_logit = f2a_logit.masked_fill(~valid[None], float("-inf"))
+        a = f2a.out(torch.cat([prev.action_feat, f2a_logit.softmax(-1) @ f2a.v(seg_feat)], dim=-1))
+        action_feat, action_clogit = process_feature(self.action_branch(a, query), c + 1)
+        s, a2f_logit, a2f_attn = self.a2f(action_feat, seg_feat, query, None)
+        f = self.fuse(torch.cat([s[seg_id], feat], dim=-1))
+        frame_feat, frame_clogit = process_feature(self.frame_branch(f), c)
+        actions = (action_feat, action_clogit, a2f_logit, f2a_logit, a2f_attn[seg_id])
+        return BlockOut(frame_feat, frame_clogit, *actions, seg_id, seg_clogit)
+
+
+def exportable_segmenter(segmenter: nn.Module) -> nn.Module:
+    """``segmenter`` (a copy the caller owns) with its TDU blocks replaced by :class:`ExportableTDU`."""
+    blocks = getattr(segmenter, "blocks", None)
+    if blocks is not None:
+        for i, block in enumerate(blocks):
+            if isinstance(block, UpdateBlockTDU):
+                blocks[i] = ExportableTDU(block).eval()
+    return segmenter
 
 
 class DenseSlotMLP(nn.Module):
@@ -101,14 +158,13 @@ class ExportableSASI(nn.Module):
 
     def __init__(self, pipeline: SASIPipeline, num_frames: int) -> None:
         super().__init__()
-        check_exportable_segmenter(pipeline.segmenter)
         if getattr(pipeline.sasi, "text_features", "pooled") != "pooled":
             raise NotImplementedError("export supports SASI with text_features='pooled' only (not 'tokens')")
         pipeline = copy.deepcopy(pipeline).eval()  # the traced copy gets the dense MLP_1, not the caller's
         fusion = pipeline.sasi.fusion
         if isinstance(getattr(fusion, "mlp1", None), SubActionMLP):
             fusion.mlp1 = DenseSlotMLP(fusion.mlp1)
-        self.sasi, self.segmenter = pipeline.sasi, pipeline.segmenter
+        self.sasi, self.segmenter = pipeline.sasi, exportable_segmenter(pipeline.segmenter)
         self.num_frames, self.segmenter_frames = num_frames, pipeline.segmenter_frames
         self.max_sub_actions = int(pipeline.segmenter.max_sub_actions)
         self.register_buffer("text_table", pipeline.sasi.labels.table().detach().clone())
