@@ -35,3 +35,21 @@ def test_shipped_checkpoint_reproduces_its_recorded_results(cfg, synthetic_root,
     assert set(measured) == set(cfg.results)
     for tag, recorded in cfg.results.items():
         assert 100 * measured[tag][metric] == pytest.approx(recorded, abs=0.01), tag
+
+
+def test_checkpoints_verify_prints_one_line_per_number_and_fails_on_a_difference(monkeypatch, capsys):
+    from sasi_zoo.cli import checkpoints
+    from sasi_zoo.hub import pretrained_cfgs, reproduce
+
+    cfg = pretrained_cfgs.PretrainedCfg(
+        "ctrgcn", "fake", "/abs/fake", "r", SYNTHETIC, {"or25": 10.0, "or100": 50.0}
+    )
+    monkeypatch.setattr(pretrained_cfgs, "SHIPPED", (cfg,))
+    measured = {"or25": {"top1": 0.1}, "or100": {"top1": 0.5}}
+    monkeypatch.setattr(reproduce, "evaluate_folder", lambda folder, root: measured)
+    assert checkpoints.main(["--verify", "somewhere"]) == 0
+    lines = capsys.readouterr().out.splitlines()
+    assert len(lines) == 2 and all(line.endswith("ok") for line in lines) and "recorded  10.00" in lines[0]
+    measured["or100"]["top1"] = 0.49
+    assert checkpoints.main(["--verify", "somewhere"]) == 1
+    assert capsys.readouterr().out.splitlines()[1].endswith("DIFFERENT")
