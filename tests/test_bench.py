@@ -148,3 +148,13 @@ def test_bench_reports_the_streaming_update_rate_of_sasi_and_the_reference(tmp_p
         # 1 s of 30-fps motion at 10 updates per second of stream: 10 updates, each a real model run
         assert row["updates"] == 10 and row["rate"] == 10 and row["stream_s"] == 1.0
         assert row["updates_per_s"] > 0 and row["realtime_factor"] == pytest.approx(row["updates_per_s"] / 10)
+
+
+def test_segmenter_frames_run_sasis_segmenter_on_fewer_frames(tmp_path):
+    full = _run(tmp_path, "--models", "sasi_ctrgcn")
+    fewer = _run(tmp_path, "--models", "sasi_ctrgcn", "--segmenter-frames", "6")
+    sasi = {r["model"]: r for r in full["records"]}["sasi_ctrgcn"]
+    sasi_fewer = {r["model"]: r for r in fewer["records"]}["sasi_ctrgcn"]
+    assert fewer["segmenter_frames"] == 6 and full["segmenter_frames"] is None
+    assert sasi_fewer["frames"] == sasi["frames"] == 12  # the backbone still sees T = 12
+    assert sasi_fewer["gflops"] < sasi["gflops"]  # FACT's work scales with its frames

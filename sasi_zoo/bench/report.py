@@ -24,6 +24,11 @@ def markdown(payload: dict[str, Any]) -> str:
         + ", ".join(f"{k} {v:.0f} GFLOP/s" for k, v in payload["matmul_gflops"].items()),
         "",
         *(f"{name}: runs in {p['used']} ({p['note']})" for name, p in payload["precisions"].items()),
+        *(
+            [f"SASI's segmenter sees the input resampled to {payload['segmenter_frames']} frames"]
+            if payload.get("segmenter_frames")
+            else []
+        ),
         "",
         "| model | precision | kind | params | T | batch | ms | x ref | samples/s | GFLOP | GFLOP/s "
         "| % matmul | peak MB | x ref mem |",

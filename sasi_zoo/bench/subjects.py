@@ -71,6 +71,7 @@ class BuildOptions:
     num_sub_actions: int = 58
     max_sub_actions: int = 8
     tiny: bool = False
+    segmenter_frames: int | None = None  # SASIPipeline.segmenter_frames: FACT on fewer frames than T
 
 
 def build(name: str, frames: int, batch: int, device: torch.device, opts: BuildOptions) -> Subject:
@@ -125,7 +126,7 @@ def _sasi(name: str, frames: int, batch: int, device: torch.device, opts: BuildO
     kwargs.update(in_channels=opts.in_channels, freeze_text=True)
     sasi = create_model(name, **kwargs)
     segmenter = _segmenter("fact", opts, sasi.num_sub_actions)
-    pipeline = SASIPipeline(sasi, segmenter)
+    pipeline = SASIPipeline(sasi, segmenter, opts.segmenter_frames)
     bb = sasi.backbone
     x = _skeletons(batch, opts.in_channels, bb.fixed_num_frames or frames, bb.num_joints, bb.num_persons)
     return _pipeline_subject(name, pipeline, x, _full(batch, x.shape[2]), device)

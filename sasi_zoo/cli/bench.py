@@ -49,6 +49,14 @@ def _parser() -> argparse.ArgumentParser:
     p.add_argument("--max-sub-actions", type=int, default=8)
     p.add_argument("--tiny", action="store_true", help="the registered test-sized configurations (CI)")
     p.add_argument(
+        "--segmenter-frames",
+        type=int,
+        default=None,
+        metavar="N",
+        help="SASI's segmenter sees the input resampled to N frames (a segmenter trained at that length; "
+        "default: T, the paper's setting)",
+    )
+    p.add_argument(
         "--official-ctrgcn",
         type=Path,
         default=None,
@@ -98,8 +106,14 @@ def main(argv: list[str]) -> int:
         "notes": [],
     }
     opts = BuildOptions(
-        args.num_classes, args.in_channels, args.num_sub_actions, args.max_sub_actions, args.tiny
+        args.num_classes,
+        args.in_channels,
+        args.num_sub_actions,
+        args.max_sub_actions,
+        args.tiny,
+        args.segmenter_frames,
     )
+    payload["segmenter_frames"] = args.segmenter_frames
     for frames in args.frames:
         for batch in args.batch_size:
             subjects = [build(n, frames, batch, device, opts) for n in names]
