@@ -153,6 +153,32 @@ def test_findings_say_where_sasi_beats_its_backbone_and_name_the_best_early_one(
     )
 
 
+def test_a_run_whose_dependency_finishes_last_still_runs(tmp_path: Path, monkeypatch) -> None:
+    """Regression: the segmenter was the only active run; when it finished, the SASI rows that need it were
+    reported "not reachable" instead of being started."""
+    runs = recognition_run("sasi_ctrgcn", "or100", 0) + recognition_run("sasi_ctrgcn", "cuts", 0)[1:]
+    runner = Runner(runs, BUDGETS["smoke"], "/d", tmp_path, jobs=2)
+    started = []
+
+    class Finished:  # a child process that has already exited successfully
+        returncode = 0
+
+        def poll(self) -> int:
+            return 0
+
+    def spawn(run: Run) -> Finished:
+        started.append(run.name)
+        folder = runner.folder(run) / "version_0"
+        folder.mkdir(parents=True)
+        (folder / "test_results.json").write_text(json.dumps({"metrics": {}}))
+        return Finished()
+
+    monkeypatch.setattr(runner, "_spawn", spawn)
+    outcomes = runner.execute()
+    assert [o.status for o in outcomes] == ["done"] * 3
+    assert started == ["fact/or100/seed0", "sasi_ctrgcn/or100/seed0", "sasi_ctrgcn/cuts/seed0"]
+
+
 def test_dry_run_of_the_paper_budget_plans_full_size_runs(tmp_path: Path, capsys) -> None:
     (tmp_path / "data").mkdir()
     code = leaderboard(["--suite", "all", "--budget", "paper", "--data", str(tmp_path / "data"), "--out",

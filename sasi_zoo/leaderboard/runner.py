@@ -187,11 +187,7 @@ class Runner:
                     outcomes[run.name] = Outcome(run, "blocked", message=f"needs {', '.join(run.needs)}")
                     pending.remove(run)
                     notify("end", run, outcomes[run.name])
-            ready = [
-                r
-                for r in pending
-                if all(n in outcomes and outcomes[n].status in ("done", "cached") for n in r.needs)
-            ]
+            ready = _ready(pending, outcomes)
             if self.jobs <= 0 and ready:
                 run = ready[0]
                 pending.remove(run)
@@ -217,7 +213,7 @@ class Runner:
                 notify("end", run, outcomes[name])
             if active:
                 time.sleep(1.0)
-            elif pending and not ready:
+            elif pending and not _ready(pending, outcomes):  # asked again: a run may just have finished
                 break  # unreachable dependencies (not in the plan): nothing more can run
         return [outcomes.get(r.name, Outcome(r, "blocked", message="not reachable")) for r in self.runs]
 
@@ -296,3 +292,9 @@ class Runner:
             "data": results.get("data"),
             "sub_action_source": results.get("sub_action_source"),
         }
+
+
+def _ready(pending: list[Run], outcomes: dict[str, Outcome]) -> list[Run]:
+    """The pending runs whose dependencies are all done."""
+    ok = ("done", "cached")
+    return [r for r in pending if all(n in outcomes and outcomes[n].status in ok for n in r.needs)]

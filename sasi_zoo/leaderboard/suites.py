@@ -102,8 +102,16 @@ def table1(seeds: list[int], models: tuple[str, ...] = TABLE1_MODELS) -> list[Ru
         for model in models:
             for protocol in (*EACH_OR, "or100", "cuts"):
                 runs += recognition_run(model, protocol, seed)
+        # tested at every ratio (the recipe, Table III's, tests at 100 % only): the early-ratio reference
+        every_ratio = {"data": {"init_args": {"test_ratios": [0.25, 0.5, 0.75, 1.0]}}}
         runs.append(
-            Run("sasi_ctrgcn_gt/or100", "recipes/ablations/segacc_100.yaml", seed, model="sasi_ctrgcn")
+            Run(
+                "sasi_ctrgcn_gt/or100",
+                "recipes/ablations/segacc_100.yaml",
+                seed,
+                overrides=every_ratio,
+                model="sasi_ctrgcn",
+            )
         )
     return runs
 

@@ -55,5 +55,8 @@ data:
     merge_method: evidence
     train_ratio: 1.0
     test_ratios:
+    - 0.25
+    - 0.5
+    - 0.75
     - 1.0
     eval_batch_size: 64
