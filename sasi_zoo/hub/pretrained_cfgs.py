@@ -68,6 +68,28 @@ SHIPPED: tuple[PretrainedCfg, ...] = (
         default=True,
         notes=f"{CPU_BUDGET}; trained on 100 % of each sequence (the paper's protocol)",
     ),
+    PretrainedCfg(
+        model="ctrgcn",
+        tag="quickstart",
+        source="folder:ctrgcn_quickstart",
+        recipe="recipes/quickstart.yaml",
+        data=SYNTHETIC,
+        results={"or25": 35.06, "or50": 54.26, "or75": 61.77, "or100": 63.61},
+        num_parameters=72_700,
+        notes="the README's quickstart: 10 epochs on random observation cuts in [0.2, 1], T = 32",
+    ),
+    PretrainedCfg(
+        model="fact",
+        tag="synth_cpu",
+        source="folder:fact_synth_cpu",
+        recipe="results/synth/runs/fact/or100/seed0/recipe.yaml",
+        data=SYNTHETIC,
+        results={"or25": 59.62, "or50": 59.30, "or75": 61.69, "or100": 82.49},
+        num_parameters=1_943_758,
+        default=True,
+        notes=f"{CPU_BUDGET}, FACT at the quick segmenter's size; results are Table II's per-action accuracy "
+        "(the frozen segmenter of the SASI rows)",
+    ),
 )
 
 _PRETRAINED: dict[str, PretrainedCfg] = {cfg.id: cfg for cfg in SHIPPED}
