@@ -28,8 +28,10 @@ def test_plan_of_all_suites_has_each_run_once_and_dependencies_first() -> None:
     names = [r.name for r in runs]
     assert len(names) == len(set(names))
     # Table I: 14 models x (3 each-OR + 100 % + cuts) + the ground-truth reference; 4 FACT runs (Table II);
-    # Table III: 5 simulated accuracies; Table IV: 5 fusions besides Table I's; Table V: 2; Fig. 4: 3 maps
-    assert len(runs) == 14 * 5 + 1 + 4 + 5 + 5 + 2 + 3
+    # Table III: 4 simulated accuracies (100 % is the reference's run); Table IV: 5 fusions besides Table
+    # I's; Table V: 2; Fig. 4: 3 maps
+    assert len(runs) == 14 * 5 + 1 + 4 + 4 + 5 + 2 + 3
+    assert not any(n.startswith("segacc_100/") for n in names)
     position = {n: i for i, n in enumerate(names)}
     for run in runs:
         assert all(position[need] < position[run.name] for need in run.needs), run.name
@@ -111,6 +113,9 @@ def test_tables_put_our_numbers_beside_the_papers(tmp_path: Path) -> None:
     _fake_done(runner, by_name["ctrgcn/or100/seed0"], {"or25": {"top1": 0.2}, "or100": {"top1": 0.5}})
     _fake_done(runner, by_name["ctrgcn/or100/seed1"], {"or25": {"top1": 0.4}, "or100": {"top1": 0.7}})
     _fake_done(runner, by_name["segacc_80/or100/seed0"], {"or100": {"top1": 0.9}})
+    _fake_done(
+        runner, by_name["sasi_ctrgcn_gt/or100/seed0"], {"or25": {"top1": 0.3}, "or100": {"top1": 0.95}}
+    )
     collector = Collector(runner, runs)
     t1 = table1(collector)
     ctr = next(r for r in t1.rows if r[0] == "CTR-GCN")
@@ -119,6 +124,7 @@ def test_tables_put_our_numbers_beside_the_papers(tmp_path: Path) -> None:
     assert ctr[2] == "- (43.77)"  # not run yet
     t3 = table3(collector)
     assert t3.numbers["80"] == {"mean": pytest.approx(90.0), "sd": None, "n": 1}
+    assert t3.numbers["100"]["mean"] == pytest.approx(95.0)  # the reference arm's run, tested at 100 %
     assert t3.rows[0][1] == "60.00"
     paths = t1.write(tmp_path / "out")
     assert json.loads(paths[2].read_text())["numbers"]["ctrgcn"]["each_or"][3]["n"] == 2
@@ -185,7 +191,7 @@ def test_dry_run_of_the_paper_budget_plans_full_size_runs(tmp_path: Path, capsys
                         str(tmp_path / "out"), "--dry-run"])  # fmt: skip
     assert code == 0
     printed = capsys.readouterr().out
-    assert "90 runs, 90 to run, budget paper" in printed
+    assert "89 runs, 89 to run, budget paper" in printed
     runs = plan(["table1"], [0])
     runner = Runner(runs, BUDGETS["paper"], str(tmp_path / "data"), tmp_path / "out")
     config = runner.config(next(r for r in runs if r.name == "sasi_ctrgcn/or100/seed0"))

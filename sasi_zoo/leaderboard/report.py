@@ -18,7 +18,7 @@ from typing import Any
 
 from sasi_zoo.core.io import atomic_write_json, atomic_write_text
 from sasi_zoo.leaderboard.runner import DONE, Runner
-from sasi_zoo.leaderboard.suites import EACH_OR, SEGACC, TABLE1_MODELS, Run
+from sasi_zoo.leaderboard.suites import EACH_OR, SEGACC, TABLE1_MODELS, Run, segacc_row
 
 RATIOS = ("or25", "or50", "or75", "or100")
 NAMES = {
@@ -316,7 +316,7 @@ def table3(c: Collector) -> Table:
     ]
     numbers: dict[str, Any] = {"baseline": base.json()}
     for acc in SEGACC:
-        cell = c.cell(f"segacc_{acc}/or100", "or100")
+        cell = c.cell(segacc_row(acc), "or100")
         pm, psd = paper["rows"][acc]
         rows.append(
             [
@@ -328,7 +328,7 @@ def table3(c: Collector) -> Table:
             ]
         )
         numbers[acc] = cell.json()
-    used = ["ctrgcn/or100", *[f"segacc_{a}/or100" for a in SEGACC]]
+    used = ["ctrgcn/or100", *[segacc_row(a) for a in SEGACC]]
     notes = [
         "Top-1 at OR 100 %: SASI + CTR-GCN on ground-truth sub-actions with injected action-level errors."
     ]

@@ -102,18 +102,26 @@ def table1(seeds: list[int], models: tuple[str, ...] = TABLE1_MODELS) -> list[Ru
         for model in models:
             for protocol in (*EACH_OR, "or100", "cuts"):
                 runs += recognition_run(model, protocol, seed)
-        # tested at every ratio (the recipe, Table III's, tests at 100 % only): the early-ratio reference
-        every_ratio = {"data": {"init_args": {"test_ratios": [0.25, 0.5, 0.75, 1.0]}}}
-        runs.append(
-            Run(
-                "sasi_ctrgcn_gt/or100",
-                "recipes/ablations/segacc_100.yaml",
-                seed,
-                overrides=every_ratio,
-                model="sasi_ctrgcn",
-            )
-        )
+        runs.append(gt_reference(seed))
     return runs
+
+
+def gt_reference(seed: int) -> Run:
+    """SASI + CTR-GCN on error-free ground-truth sub-actions (Table III's 100 % row), tested at every ratio
+    (the recipe tests at 100 % only): Table I's early-ratio reference arm."""
+    every_ratio = {"data": {"init_args": {"test_ratios": [0.25, 0.5, 0.75, 1.0]}}}
+    return Run(
+        "sasi_ctrgcn_gt/or100",
+        "recipes/ablations/segacc_100.yaml",
+        seed,
+        overrides=every_ratio,
+        model="sasi_ctrgcn",
+    )
+
+
+def segacc_row(acc: str) -> str:
+    """The row of Table III at simulated segmentation accuracy ``acc``; 100 % is the reference arm's run."""
+    return "sasi_ctrgcn_gt/or100" if acc == "100" else f"segacc_{acc}/or100"
 
 
 def table2(seeds: list[int]) -> list[Run]:
@@ -124,10 +132,13 @@ def table3(seeds: list[int]) -> list[Run]:
     runs = [Run("ctrgcn/or100", _recipe("ctrgcn", "or100"), s, model="ctrgcn") for s in seeds]
     for seed in seeds:
         for acc in SEGACC:
+            if acc == "100":  # no errors to inject: the same training as the reference arm's
+                runs.append(gt_reference(seed))
+                continue
             overrides = {"model": {"init_args": {"error_seed": seed}}}
             runs.append(
                 Run(
-                    f"segacc_{acc}/or100",
+                    segacc_row(acc),
                     f"recipes/ablations/segacc_{acc}.yaml",
                     seed,
                     overrides=overrides,
