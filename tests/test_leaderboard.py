@@ -185,6 +185,33 @@ def test_a_run_whose_dependency_finishes_last_still_runs(tmp_path: Path, monkeyp
     assert started == ["fact/or100/seed0", "sasi_ctrgcn/or100/seed0", "sasi_ctrgcn/cuts/seed0"]
 
 
+def test_sasi_runs_load_the_shipped_segmenter_of_a_finished_run_without_checkpoints(tmp_path: Path) -> None:
+    """Committed results keep no checkpoints: in a fresh clone the SASI rows load the model folder shipped
+    from the FACT run (its pretrained config names the run's recipe.yaml), and the run's own checkpoint
+    wins where there is one."""
+    from sasi_zoo.hub.pretrained_cfgs import PretrainedCfg, register_pretrained, unregister_pretrained
+
+    runs = recognition_run("sasi_ctrgcn", "or100", 0)
+    runner = Runner(runs, BUDGETS["cpu"], "/d", tmp_path / "out")
+    fact, sasi = runs
+    recipe = runner.folder(fact) / "recipe.yaml"
+    recipe.parent.mkdir(parents=True)
+    recipe.write_text("{}")
+    shipped = tmp_path / "fact_shipped"
+    shipped.mkdir()
+    (shipped / "config.json").write_text("{}")
+    assert runner.config(sasi)["model"]["init_args"]["segmenter_checkpoint"] == str(runner.folder(fact))
+    cfg = register_pretrained(PretrainedCfg("fact", "test_shipped", str(shipped), str(recipe), "d"))
+    try:
+        assert runner.config(sasi)["model"]["init_args"]["segmenter_checkpoint"] == str(shipped)
+        ckpt = runner.folder(fact) / "version_0" / "checkpoints" / "best-epoch001.ckpt"
+        ckpt.parent.mkdir(parents=True)
+        ckpt.write_bytes(b"")
+        assert runner.config(sasi)["model"]["init_args"]["segmenter_checkpoint"] == str(runner.folder(fact))
+    finally:
+        unregister_pretrained(cfg.id)
+
+
 def test_dry_run_of_the_paper_budget_plans_full_size_runs(tmp_path: Path, capsys) -> None:
     (tmp_path / "data").mkdir()
     code = leaderboard(["--suite", "all", "--budget", "paper", "--data", str(tmp_path / "data"), "--out",

@@ -141,8 +141,26 @@ class Runner:
         trainer["enable_progress_bar"] = False
         for need in run.needs:
             if self.by_name[need].model == "fact":
-                config["model"]["init_args"]["segmenter_checkpoint"] = str(self.folder(self.by_name[need]))
+                config["model"]["init_args"]["segmenter_checkpoint"] = str(self.segmenter(self.by_name[need]))
         return config
+
+    def segmenter(self, run: Run) -> Path:
+        """Where the SASI runs load the segmenter trained by ``run``: its folder, or, where its checkpoints
+        are gone (committed results are kept without them, so in a fresh clone), the shipped model folder
+        whose pretrained config names that run's ``recipe.yaml`` as its recipe."""
+        from sasi_zoo.hub.pretrained_cfgs import pretrained_cfgs, resolve_source
+        from sasi_zoo.tasks.subaction_sources import resolve_segmenter_checkpoint
+
+        folder = self.folder(run)
+        with contextlib.suppress(FileNotFoundError):
+            resolve_segmenter_checkpoint(str(folder))
+            return folder
+        recipe = (folder / "recipe.yaml").resolve()
+        for cfg in pretrained_cfgs():
+            shipped = Path(resolve_source(cfg))
+            if (self.repo / cfg.recipe).resolve() == recipe and (shipped / "config.json").is_file():
+                return shipped
+        return folder
 
     def argv(self, run: Run) -> list[str]:
         """``python -m sasi_zoo`` arguments of ``run`` (writes its ``recipe.yaml``)."""
