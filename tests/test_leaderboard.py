@@ -130,6 +130,23 @@ def test_tables_put_our_numbers_beside_the_papers(tmp_path: Path) -> None:
     assert json.loads(paths[2].read_text())["numbers"]["ctrgcn"]["each_or"][3]["n"] == 2
 
 
+def test_a_partial_command_reports_every_finished_run_not_only_its_selection(tmp_path: Path) -> None:
+    """Regression: ``--only segacc_80`` rewrote Table III with its baseline row blank although the CTR-GCN run
+    was done, overwriting the tables a fuller command had written."""
+    (tmp_path / "data").mkdir()
+    runs = plan(["table3"], [0])
+    runner = Runner(runs, BUDGETS["cpu"], str(tmp_path / "data"), tmp_path / "out")
+    by_name = {r.name: r for r in runs}
+    _fake_done(runner, by_name["ctrgcn/or100/seed0"], {"or100": {"top1": 0.5}})
+    _fake_done(runner, by_name["segacc_80/or100/seed0"], {"or100": {"top1": 0.9}})
+    code = leaderboard(["--suite", "table3", "--only", "segacc_80", "--report-only", "--data",
+                        str(tmp_path / "data"), "--out", str(tmp_path / "out")])  # fmt: skip
+    assert code == 0
+    rows = {line.split("|")[1].strip(): line for line in (tmp_path / "out/table3.md").read_text().splitlines()
+            if line.startswith("| ")}  # fmt: skip
+    assert "| 50.00 |" in rows["Baseline (CTR-GCN)"] and "| 90.00 |" in rows["80"]
+
+
 def test_findings_say_where_sasi_beats_its_backbone_and_name_the_best_early_one(
     tmp_path: Path,
 ) -> None:

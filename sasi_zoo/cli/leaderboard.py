@@ -173,7 +173,8 @@ def main(argv: list[str]) -> int:
         )
         return 2
     out = Path(args.out or Path("results") / Path(args.data).resolve().name)
-    runs = _select(plan(args.suite, args.seeds, args.core_seeds), args.only)
+    planned = plan(args.suite, args.seeds, args.core_seeds)
+    runs = _select(planned, args.only)
     runner = Runner(runs, BUDGETS[args.budget], args.data, out, jobs=args.jobs)
     if args.dry_run:
         dry_run(runner)
@@ -187,7 +188,9 @@ def main(argv: list[str]) -> int:
             f"{sum(o.status == 'cached' for o in outcomes)} already done, "
             f"in {(time.time() - started) / 60:.1f} min"
         )
-    for path in write_report(runner, runs, args.suite):
+    # the tables hold every finished run of the suites, not only the --only selection: a partial command
+    # must not blank out rows that an earlier one wrote
+    for path in write_report(runner, planned, args.suite):
         print(f"wrote {path}")
     failed = [o for o in outcomes if o.status in ("failed", "blocked")]
     for o in failed:
