@@ -98,8 +98,8 @@ SHIPPED: tuple[PretrainedCfg, ...] = (
         data=SYNTHETIC,
         results={"or25": 10.85, "or50": 24.87, "or75": 56.59, "or100": 87.15},
         default=True,
-        notes=f"{CPU_BUDGET}; trained on 100 % of each sequence (the paper's protocol); frozen fact.synth_cpu "
-        "segmenter included; inference-only (the Sentence-BERT label table, no text tower)",
+        notes=f"{CPU_BUDGET}; trained on 100 % of each sequence (the paper's protocol); frozen "
+        "fact.synth_cpu segmenter included; inference-only (the Sentence-BERT label table, no text tower)",
     ),
     PretrainedCfg(
         model="sasi_ctrgcn",
@@ -108,8 +108,9 @@ SHIPPED: tuple[PretrainedCfg, ...] = (
         recipe="results/synth/runs/sasi_ctrgcn/cuts/seed0/recipe.yaml",
         data=SYNTHETIC,
         results={"or25": 41.90, "or50": 63.77, "or75": 76.63, "or100": 88.65},
-        notes=f"{CPU_BUDGET}; trained on random observation cuts in [0.2, 1] (the zoo's best early recognizer "
-        "on the synthetic benchmark); frozen fact.synth_cpu segmenter included; inference-only (label table)",
+        notes=f"{CPU_BUDGET}; trained on random observation cuts in [0.2, 1] (the zoo's best early "
+        "recognizer on the synthetic benchmark); frozen fact.synth_cpu segmenter included; inference-only "
+        "(label table)",
     ),
 )
 
