@@ -78,10 +78,12 @@ def main() -> int:
     times: dict[str, list[float]] = {n: [] for n in variants}
     with torch.inference_mode():
         reference = variants["module"]()
-        diffs = {}
+        diffs, first_call_s = {}, {}
         for name, run in variants.items():  # warm-up (and compilation)
+            start = time.perf_counter()
             try:
                 diffs[name] = float((run() - reference).abs().max() / reference.abs().max())
+                first_call_s[name] = round(time.perf_counter() - start, 1)
             except Exception as err:  # noqa: BLE001 - a variant that cannot run is reported
                 print(json.dumps({"variant": name, "error": f"{type(err).__name__}: {err}"[:300]}))
         runnable = {n: v for n, v in variants.items() if n in diffs}
@@ -94,6 +96,7 @@ def main() -> int:
     for name in runnable:
         ms = statistics.median(times[name])
         row = {"variant": name, "median_ms": round(ms, 1), "x_module": round(ms / base, 3)}
+        row["first_call_s"] = first_call_s[name]
         print(json.dumps({**row, "max_rel_logit_diff": diffs[name], "frames": args.frames}))
     return 0
 

@@ -9,10 +9,11 @@ import pytest
 import torch
 from torch import nn
 
-from sasi_zoo.bench import machine, measure
+from sasi_zoo.bench import machine, measure, report
 from sasi_zoo.bench.official import official_key
-from sasi_zoo.bench.subjects import Subject, select
+from sasi_zoo.bench.subjects import BuildOptions, Subject, build, count_segments, select
 from sasi_zoo.cli import bench
+from sasi_zoo.core.batch import IGNORE_INDEX
 
 RECORD_KEYS = {"model", "frames", "batch", "latency_ms", "throughput", "gflops", "components", "ratios"}
 TINY = [
@@ -55,6 +56,26 @@ def test_bench_json_has_one_record_per_model_with_sasi_split_by_component(tmp_pa
     assert m["threads"] == 1 and m["torch"] == torch.__version__ and "flags" in m["cpu"]
     assert result["precisions"] == {"fp32": {"used": "fp32", "note": "fp32 requested"}}
     assert set(result["matmul_gflops"]) == {"fp32"} and rows["fact"]["precision_used"] == "fp32"
+    assert rows["ctrgcn"]["segments"] is None and rows["fact"]["segments"] >= 1
+    assert rows["sasi_ctrgcn"]["segments"] >= 1 and "Segments each segmenter predicts" in report.markdown(
+        result
+    )
+
+
+def test_count_segments_counts_label_runs_in_the_observed_frames():
+    labels = torch.tensor([[4, 4, 1, 1, 1, 4, IGNORE_INDEX, IGNORE_INDEX], [0] * 8])
+    assert count_segments(labels) == 3  # the first sequence only; unobserved frames are not a segment
+    assert count_segments(torch.full((1, 5), IGNORE_INDEX)) == 0
+
+
+def test_untrained_subjects_are_built_from_a_fixed_seed():
+    opts = BuildOptions(tiny=True)
+    first, second = (build("fact", 12, 1, torch.device("cpu"), opts) for _ in range(2))
+    torch.manual_seed(123)  # the global state before a build does not matter
+    third = build("fact", 12, 1, torch.device("cpu"), opts)
+    for a, b, c in zip(first.module.parameters(), second.module.parameters(), third.module.parameters()):
+        assert torch.equal(a, b) and torch.equal(a, c)
+    assert first.segments == second.segments
 
 
 def test_bf16_falls_back_to_fp32_on_a_cpu_without_bf16_hardware(tmp_path, monkeypatch):

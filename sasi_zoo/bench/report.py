@@ -43,6 +43,13 @@ def markdown(payload: dict[str, Any]) -> str:
             f"{r['gflops']:.2f} | {r['gflops_per_s']:.1f} | {100 * r['matmul_fraction']:.1f} | "
             f"{r['peak_memory_mb']:.0f} | {_f(ratio['peak_memory'], '.2f')} |"
         )
+    segmented = {r["model"]: r["segments"] for r in payload["records"] if r.get("segments") is not None}
+    if segmented:
+        lines += [
+            "",
+            "Segments each segmenter predicts on the bench input (FACT's TDU block runs a BiGRU over them): "
+            + ", ".join(f"{m} {n}" for m, n in segmented.items()),
+        ]
     parts = [r for r in payload["records"] if r["components"]]
     if parts:
         lines += [

@@ -8,6 +8,10 @@
   split into segmenter, text lookup, backbone, and fusion + head;
 * a model folder, ``.ckpt`` or Hub id (``sasi_zoo.from_pretrained``), named by its source.
 
+Untrained models are built after ``torch.manual_seed(0)``, so a bench is repeatable. Segmenters and SASI
+also record ``segments``, the number of segments the segmenter predicts on the bench input: FACT's cost
+grows with it (its TDU block runs a BiGRU over the segments).
+
 Paper-sized by default (each builder's defaults, ``num_classes`` actions, ``num_sub_actions`` sub-action
 classes with ``"none"``); ``tiny=True`` uses the registered test-sized configurations (CI).
 """
@@ -21,6 +25,7 @@ from typing import Any
 import torch
 from torch import Tensor, nn
 
+from sasi_zoo.core.batch import IGNORE_INDEX
 from sasi_zoo.models.registry import create_model, list_models, tiny_config
 from sasi_zoo.models.sasi_pipeline import SASIPipeline
 
@@ -38,6 +43,7 @@ class Subject:
     inputs: tuple[Tensor, ...]
     kind: str
     components: dict[str, Callable[[], Any]] = field(default_factory=dict)
+    segments: int | None = None  # segments the segmenter predicts on the first input (segmenters, SASI)
 
 
 def default_models() -> list[str]:
@@ -76,12 +82,13 @@ class BuildOptions:
 
 def build(name: str, frames: int, batch: int, device: torch.device, opts: BuildOptions) -> Subject:
     """The subject of a registered model name, in eval mode on ``device``."""
+    torch.manual_seed(0)
     if name.startswith("sasi"):
         return _sasi(name, frames, batch, device, opts)
     if name in SEGMENTERS:
         net = _segmenter(name, opts, None)
         x = _skeletons(batch, opts.in_channels, frames, net.num_joints, net.num_persons)
-        return _subject(name, net, (x, _full(batch, frames)), "segmenter", device)
+        return _segmenter_subject(name, net, x, device)
     kwargs = tiny_config(name) if opts.tiny else {}
     kwargs.update(num_classes=opts.num_classes, in_channels=opts.in_channels)
     net = create_model(name, **kwargs)
@@ -102,7 +109,7 @@ def from_source(source: str, frames: int, batch: int, device: torch.device) -> S
         return _pipeline_subject(source, net, x, _full(batch, frames), device)
     if hasattr(net, "predict_sub_actions"):
         x = _skeletons(batch, net.in_channels, frames, net.num_joints, net.num_persons)
-        return _subject(source, net, (x, _full(batch, frames)), "segmenter", device)
+        return _segmenter_subject(source, net, x, device)
     return _subject(
         source, net, tuple(net.example_inputs(batch_size=batch, num_frames=frames)), "backbone", device
     )
@@ -143,6 +150,7 @@ def _pipeline_subject(name: str, pipeline: SASIPipeline, x: Tensor, valid_len: T
         sasi.embed_labels(labels)  # builds the cached table once
         tokens = sasi.skeleton_tokens(x)
         t_sub, _ = sasi.embed_labels(labels)
+    subject.segments = count_segments(sub["frame_labels"])
     subject.components = {
         "segmenter": lambda: pipeline.sub_actions(x, valid_len),
         "text lookup": lambda: sasi.embed_labels(*sasi.fill_empty(sub["sub_labels"], sub["sub_mask"])[:1]),
@@ -152,14 +160,35 @@ def _pipeline_subject(name: str, pipeline: SASIPipeline, x: Tensor, valid_len: T
     return subject
 
 
+def _segmenter_subject(name: str, net: nn.Module, x: Tensor, device) -> Subject:
+    subject = _subject(name, net, (x, _full(x.shape[0], x.shape[2])), "segmenter", device)
+    with torch.inference_mode():
+        subject.segments = count_segments(subject.module.predict_sub_actions(*subject.inputs)["frame_labels"])
+    return subject
+
+
+def count_segments(frame_labels: Tensor) -> int:
+    """The runs of equal labels in the observed frames of the first sequence."""
+    labels = frame_labels[0][frame_labels[0] != IGNORE_INDEX]
+    return int((labels[1:] != labels[:-1]).sum()) + 1 if labels.numel() else 0
+
+
 def _subject(name: str, net: nn.Module, inputs: tuple[Tensor, ...], kind: str, device) -> Subject:
     net = net.to(device).eval().requires_grad_(False)
     return Subject(name, net, tuple(t.to(device) for t in inputs), kind)
 
 
 def _skeletons(batch: int, channels: int, frames: int, joints: int, persons: int) -> Tensor:
+    """Smooth motion: a random pose drifting by a small random walk.
+
+    A segmenter's cost depends on what it sees: FACT's TDU block runs its BiGRU once per predicted segment.
+    On white noise an untrained FACT predicts a new segment almost every frame (192 at T = 500), which no
+    segmenter does on real motion; on smooth motion it predicts one or a few
+    (``benchmarks/segmenter_input_speed.py``).
+    """
     g = torch.Generator().manual_seed(0)
-    return torch.randn(batch, channels, frames, joints, persons, generator=g)
+    pose = torch.randn(batch, channels, 1, joints, persons, generator=g)
+    return pose + (0.05 * torch.randn(batch, channels, frames, joints, persons, generator=g)).cumsum(2)
 
 
 def _full(batch: int, frames: int) -> Tensor:

@@ -203,6 +203,7 @@ def _run(subjects: list[Subject], device: torch.device, bf16: bool, args, rate: 
                 "matmul_fraction": gflops_per_s / rate,
                 "peak_memory_mb": counts["peak_memory_mb"],
                 "components": components,
+                "segments": s.segments,
             }
         )
     return records
