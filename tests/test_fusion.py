@@ -128,6 +128,22 @@ def test_every_table_iv_fusion_builds_and_backpropagates():
         build_fusion("sum", 8, 6)
 
 
+@pytest.mark.parametrize("training", [False, True])
+def test_every_fusion_runs_under_bf16_autocast_close_to_fp32(training):
+    """Mixed precision (``--trainer.precision bf16-mixed``, bench ``--precision bf16``): the sub-action MLP
+    once wrote bf16 features into a float32 buffer and failed."""
+    torch.manual_seed(0)
+    x, t = torch.randn(2, 3, 8), torch.randn(2, 2, 6)
+    mask = torch.tensor([[True, True], [True, False]])
+    for name in FUSIONS:
+        fusion = build_fusion(name, 8, 6, num_heads=2, dropout=0.0).train(training)
+        expect, _ = fusion(x, t, mask)
+        with torch.autocast("cpu", dtype=torch.bfloat16):
+            fused, _ = fusion(x, t, mask)
+        assert fused.shape == expect.shape, name
+        torch.testing.assert_close(fused.float(), expect, atol=0.1, rtol=0.05, msg=name)
+
+
 def test_masked_mean_uses_real_slots():
     t = torch.tensor([[[1.0], [3.0], [100.0]]])
     assert masked_mean(t, torch.tensor([[True, True, False]])).item() == 2.0

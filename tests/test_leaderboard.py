@@ -176,6 +176,29 @@ def test_findings_say_where_sasi_beats_its_backbone_and_name_the_best_early_one(
     )
 
 
+def test_findings_call_a_difference_under_two_standard_errors_within_the_seed_spread(tmp_path: Path) -> None:
+    runs = plan(["table1"], [0, 1])
+    runner = Runner(runs, BUDGETS["cpu"], "/d", tmp_path)
+    by_name = {r.name: r for r in runs}
+    # CTR-GCN at OR 100 %: 0.80 and 0.90 (mean 85, sd 7.07); SASI 0.86 and 0.88 (mean 87, sd 1.41): the
+    # standard error of the difference is sqrt(50 / 2 + 2 / 2) = 5.10, so +2.0 is within the spread; at
+    # OR 25 % the sds are 1.41 and 2.83 (se sqrt(1 + 4) = 2.24) and +20.0 is a win
+    for seed, ctr, sasi in ((0, (0.10, 0.80), (0.29, 0.86)), (1, (0.12, 0.90), (0.33, 0.88))):
+        _fake_done(
+            runner, by_name[f"ctrgcn/or100/seed{seed}"], {"or25": {"top1": ctr[0]}, "or100": {"top1": ctr[1]}}
+        )
+        _fake_done(
+            runner,
+            by_name[f"sasi_ctrgcn/or100/seed{seed}"],
+            {"or25": {"top1": sasi[0]}, "or100": {"top1": sasi[1]}},
+        )
+    assert findings(Collector(runner, runs))[0] == (
+        "SASI + CTR-GCN against CTR-GCN, top-1 points: beats it at trained 100% 25% (+20.0); does not at no "
+        "measured cell; within the seed spread (under two standard errors of the difference) at each OR "
+        "100% (+2.0)."
+    )
+
+
 def test_a_run_whose_dependency_finishes_last_still_runs(tmp_path: Path, monkeypatch) -> None:
     """Regression: the segmenter was the only active run; when it finished, the SASI rows that need it were
     reported "not reachable" instead of being started."""

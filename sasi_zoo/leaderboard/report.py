@@ -10,6 +10,7 @@ from __future__ import annotations
 import csv
 import io
 import json
+import math
 import statistics
 from dataclasses import dataclass, field
 from importlib import resources
@@ -220,6 +221,15 @@ def protocol_cells(c: Collector, model: str) -> dict[tuple[str, str], Cell]:
     return {k: v for k, v in cells.items() if v.mean is not None}
 
 
+def _within_seed_spread(a: Cell, b: Cell) -> bool:
+    """Whether two cells of several seeds each differ by less than two standard errors of the difference of
+    their means (a cell of one seed has no spread: its differences are reported as they are)."""
+    if a.sd is None or b.sd is None:
+        return False
+    standard_error = math.sqrt(a.sd**2 / len(a.values) + b.sd**2 / len(b.values))
+    return abs(a.mean - b.mean) < 2 * standard_error
+
+
 def findings(c: Collector) -> list[str]:
     """Plain statements computed from the cells: where each SASI (and GAP) row beats its backbone, the best
     early recognizer (mean top-1 at OR 25 and 50 % of one model for every ratio: "each OR" needs the ratio
@@ -230,12 +240,19 @@ def findings(c: Collector) -> list[str]:
         diffs = {k: ours[k].mean - theirs[k].mean for k in ours if k in theirs}
         if not diffs:
             continue
-        wins = [f"{p} {t[2:]}% ({d:+.1f})" for (p, t), d in diffs.items() if d > 0]
-        losses = [f"{p} {t[2:]}% ({d:+.1f})" for (p, t), d in diffs.items() if d <= 0]
-        lines.append(
+        noise = {k for k in diffs if _within_seed_spread(ours[k], theirs[k])}
+        wins = [f"{p} {t[2:]}% ({d:+.1f})" for (p, t), d in diffs.items() if d > 0 and (p, t) not in noise]
+        losses = [f"{p} {t[2:]}% ({d:+.1f})" for (p, t), d in diffs.items() if d <= 0 and (p, t) not in noise]
+        tied = [f"{p} {t[2:]}% ({diffs[(p, t)]:+.1f})" for (p, t) in diffs if (p, t) in noise]
+        line = (
             f"{NAMES[model]} against {NAMES[base]}, top-1 points: beats it at "
-            f"{', '.join(wins) or 'no measured cell'}; does not at {', '.join(losses) or 'no measured cell'}."
+            f"{', '.join(wins) or 'no measured cell'}; does not at {', '.join(losses) or 'no measured cell'}"
         )
+        if tied:
+            line += (
+                f"; within the seed spread (under two standard errors of the difference) at {', '.join(tied)}"
+            )
+        lines.append(line + ".")
     early: list[tuple[float, str, str, list[float]]] = []
     for model in TABLE1_MODELS:
         cells = protocol_cells(c, model)

@@ -50,8 +50,9 @@ class SubActionMLP(nn.Module):
         use = sub_mask
         if self.training and int(sub_mask.sum()) < 2:  # batch norm needs two values: use every slot
             use = sub_mask.new_ones(sub_mask.shape)
-        out = t_sub.new_zeros(*sub_mask.shape, self.out_dim)
-        out[use] = self.net(t_sub[use])
+        features = self.net(t_sub[use])  # bf16 under autocast: the output takes the network's dtype
+        out = features.new_zeros(*sub_mask.shape, self.out_dim)
+        out[use] = features
         return out * sub_mask.unsqueeze(-1).to(out.dtype)
 
 
