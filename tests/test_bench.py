@@ -11,7 +11,7 @@ from torch import nn
 
 from sasi_zoo.bench import machine, measure, report
 from sasi_zoo.bench.official import official_key
-from sasi_zoo.bench.subjects import BuildOptions, Subject, build, count_segments, select
+from sasi_zoo.bench.subjects import BuildOptions, Subject, build, count_segments, default_models, select
 from sasi_zoo.cli import bench
 from sasi_zoo.core.batch import IGNORE_INDEX
 
@@ -95,6 +95,19 @@ def test_bf16_runs_under_autocast_where_the_hardware_has_it(tmp_path, monkeypatc
     result = _run(tmp_path, "--models", "ctrgcn", "--precision", "bf16")
     assert result["precisions"]["bf16"] == {"used": "bf16", "note": "test"}
     assert set(result["matmul_gflops"]) == {"bf16"} and result["records"][0]["precision_used"] == "bf16"
+
+
+@pytest.mark.parametrize("name", default_models())
+def test_every_model_runs_under_bf16_autocast_in_eval_and_training(name):
+    """What ``--precision bf16`` and ``bf16-mixed`` training run: SASI once failed there (a bf16 result
+    written into a float32 buffer)."""
+    subject = build(name, 24, 2, torch.device("cpu"), BuildOptions(tiny=True))
+    for training in (False, True):
+        subject.module.train(training)
+        expect = subject.module(*subject.inputs)
+        with torch.autocast("cpu", dtype=torch.bfloat16):
+            out = subject.module(*subject.inputs)
+        assert out.shape == expect.shape and torch.isfinite(out.float()).all(), (name, training)
 
 
 def test_flops_and_peak_memory_of_a_linear_layer():
