@@ -10,6 +10,7 @@ import signal
 import subprocess
 import sys
 import time
+import warnings
 from pathlib import Path
 
 import pytest
@@ -63,6 +64,40 @@ def test_resume_from_last_reproduces_the_uninterrupted_run(tiny_babel_root: Path
     rows_a, rows_b = _val_rows(straight), _val_rows(resumed)
     assert [r["epoch"] for r in rows_b] == ["0", "1"]
     assert [r["val/loss"] for r in rows_a] == [r["val/loss"] for r in rows_b]
+
+
+def _last(root: Path) -> dict:
+    return torch.load(root / "version_0" / "checkpoints" / "last.ckpt", map_location="cpu", weights_only=True)
+
+
+def test_a_mid_epoch_checkpoint_resumes_exactly(tiny_babel_root: Path, tmp_path: Path) -> None:
+    # a second checkpoint callback writes every training step; resuming from one written inside the second
+    # epoch must end where the run that wrote it ended (same batches, order and augmentations)
+    steps = tmp_path / "steps"
+    every_step = (
+        "--trainer.callbacks+=lightning.pytorch.callbacks.ModelCheckpoint",
+        f"--trainer.callbacks.dirpath={steps}", "--trainer.callbacks.every_n_train_steps=1",
+        "--trainer.callbacks.save_top_k=-1", "--trainer.callbacks.filename={step}",
+        "--test_after_fit", "false",
+    )  # fmt: skip
+    assert run_trainer_command(fit_args(tiny_babel_root, tmp_path, "straight", 2, *every_step)) == 0
+    straight = _last(tmp_path / "straight")
+    per_epoch = straight["global_step"] // 2
+    assert per_epoch >= 3  # a checkpoint strictly inside the second epoch exists
+    middle = steps / f"step={per_epoch + 1}.ckpt"
+    saved = torch.load(middle, map_location="cpu", weights_only=True)
+    position = saved["loops"]["fit_loop"]["state_dict"]["combined_loader"][0]
+    assert position["fetched"] == 1  # the batches of this epoch trained on
+
+    resume = fit_args(tiny_babel_root, tmp_path, "resumed", 2, "--test_after_fit", "false", "--ckpt_path")
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        assert run_trainer_command([*resume, str(middle)]) == 0
+    assert not [w for w in caught if "not resumable" in str(w.message)]
+    resumed = _last(tmp_path / "resumed")
+    assert resumed["global_step"] == straight["global_step"]
+    for key, value in straight["state_dict"].items():
+        assert torch.equal(value, resumed["state_dict"][key]), key
 
 
 def test_last_ckpt_holds_the_latest_epoch_without_improvement(tiny_babel_root: Path, tmp_path: Path) -> None:

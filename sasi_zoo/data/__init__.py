@@ -27,6 +27,7 @@ _LAZY = {
     "BabelDataError": "problems",
     "Problem": "problems",
     "ProblemLog": "problems",
+    "ResumableLoader": "resumable",
 }
 
 __all__ = ["BATCH_KEYS", "IGNORE_INDEX", "NONE_INDEX", "NONE_TEXT", "Batch", *_LAZY]

@@ -35,6 +35,7 @@ from sasi_zoo.data.prepare import (
     prepare,
 )
 from sasi_zoo.data.problems import BabelDataError
+from sasi_zoo.data.resumable import ResumableLoader
 from sasi_zoo.data.samples import OR_POLICIES, observed_length
 from sasi_zoo.data.transforms import RandomRotation
 
@@ -248,8 +249,10 @@ class BabelDataModule(L.LightningDataModule):
             transform=RandomRotation() if train and self.random_rot else None,
         )
 
-    def _loader(self, ds: BabelDataset, batch_size: int, shuffle: bool) -> DataLoader:
-        return DataLoader(
+    def _loader(
+        self, ds: BabelDataset, batch_size: int, shuffle: bool, kind: type[DataLoader] = DataLoader
+    ) -> DataLoader:
+        return kind(
             ds,
             batch_size=batch_size,
             shuffle=shuffle,
@@ -259,7 +262,9 @@ class BabelDataModule(L.LightningDataModule):
         )
 
     def train_dataloader(self) -> DataLoader:
-        return self._loader(self.dataset("train", self.train_ratio, train=True), self.batch_size, True)
+        """Resumable inside an epoch (:class:`ResumableLoader`: a mid-epoch checkpoint resumes exactly)."""
+        train = self.dataset("train", self.train_ratio, train=True)
+        return self._loader(train, self.batch_size, True, ResumableLoader)
 
     def val_dataloader(self) -> DataLoader:
         return self._loader(self.dataset("val", self.val_ratio), self.eval_batch_size, False)

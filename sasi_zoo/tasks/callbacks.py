@@ -13,25 +13,27 @@
   to load a checkpoint (test, validate, resume) whose data settings differ from the current DataModule's.
 
 Under DDP only rank 0's random state is stored (the ranks' data order comes from the distributed sampler's
-seed and epoch, which Lightning restores itself); resuming mid-epoch (after a signal) is not exact, as
-Lightning does not fast-forward a plain DataLoader.
+seed and epoch, which Lightning restores itself). Resuming inside an epoch (after a signal, or from a
+``every_n_train_steps`` checkpoint) is exact too: the training loader checkpoints its place in the epoch
+(:class:`sasi_zoo.data.resumable.ResumableLoader`), and this callback's state is the random state it returns
+to after replaying the epoch's start.
 """
 
 from __future__ import annotations
 
 import os
-import random
 import signal
 from pathlib import Path
 from types import FrameType
 from typing import Any
 
 import lightning.pytorch as pl
-import numpy as np
 import torch
 from lightning.pytorch.callbacks import Callback, ModelCheckpoint
 from lightning.pytorch.trainer.states import TrainerFn
 from lightning.pytorch.utilities.exceptions import SIGTERMException
+
+from sasi_zoo.core.rng import collect_rng_state, restore_rng_state
 
 PREPROCESSING_KEY = "preprocessing"
 
@@ -75,31 +77,6 @@ class LatestCheckpoint(ModelCheckpoint):
         super().on_validation_end(trainer, pl_module)
         if not self._should_save_on_train_epoch_end(trainer):
             self._write_latest(trainer)
-
-
-def collect_rng_state() -> dict[str, Any]:
-    """The python, numpy, torch (and CUDA) generator states, as tensors and plain tuples (loadable with
-    ``torch.load(weights_only=True)``)."""
-    kind, keys, pos, has_gauss, gauss = np.random.get_state()
-    state: dict[str, Any] = {
-        "python": random.getstate(),
-        "numpy": (kind, torch.from_numpy(keys.astype(np.int64)), int(pos), int(has_gauss), float(gauss)),
-        "torch": torch.get_rng_state(),
-    }
-    if torch.cuda.is_available() and torch.cuda.is_initialized():
-        state["cuda"] = torch.cuda.get_rng_state_all()
-    return state
-
-
-def restore_rng_state(state: dict[str, Any]) -> None:
-    """Inverse of :func:`collect_rng_state`."""
-    version, internal, gauss_next = state["python"]
-    random.setstate((version, tuple(internal), gauss_next))
-    kind, keys, pos, has_gauss, gauss = state["numpy"]
-    np.random.set_state((kind, keys.numpy().astype(np.uint32), pos, has_gauss, gauss))
-    torch.set_rng_state(state["torch"])
-    if "cuda" in state and torch.cuda.is_available():
-        torch.cuda.set_rng_state_all(state["cuda"])
 
 
 class ResumeState(Callback):
