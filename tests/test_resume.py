@@ -146,6 +146,13 @@ def test_sigterm_saves_the_state_exits_non_zero_and_resumes(tiny_babel_root: Pat
     assert run_trainer_command(resume) == 0
     final = torch.load(last, map_location="cpu", weights_only=True)
     assert final["epoch"] == more - 1 and final["global_step"] > stopped_step
+    # wherever in the epoch the signal landed, the resumed run ends as one never stopped
+    straight = fit_args(tiny_babel_root, tmp_path, "straight", more, "--test_after_fit=false")
+    assert run_trainer_command(straight) == 0
+    expected = _last(tmp_path / "straight")
+    assert expected["global_step"] == final["global_step"]
+    for key, value in expected["state_dict"].items():
+        assert torch.equal(value, final["state_dict"][key]), key
 
 
 def _nan_batch(x: torch.Tensor, n_sub: int = 3) -> dict[str, torch.Tensor]:
