@@ -12,6 +12,13 @@ from sasi_zoo.leaderboard.runner import Runner, newest
 from sasi_zoo.leaderboard.suites import SEGACC, TABLE1_MODELS, Run
 
 X = [25, 50, 75, 100]
+# tab20 colours: a SASI row in the dark shade of a pair, its backbone in the light one
+COLOR = {
+    "sasi_ctrgcn": 0, "ctrgcn": 1, "sasi_blockgcn": 2, "blockgcn": 3, "sasi_protogcn": 4, "protogcn": 5,
+    "gap_ctrgcn": 6, "stgcn": 8, "agcn2s": 9, "shiftgcn": 10, "mixformer": 11, "infogcnpp": 12,
+    "sasi_ctrgcn_gt": 14, "skateformer": 16, "degcn": 18,
+}  # fmt: skip
+SEED_STYLE = ("-", "--", ":", "-.")
 
 
 def _pyplot():
@@ -26,7 +33,8 @@ def _pyplot():
 def _save(fig: Any, path: Path) -> Path:
     from sasi_zoo.core.io import atomic_write
 
-    fig.tight_layout()
+    if fig.get_layout_engine() is None:
+        fig.tight_layout()
     atomic_write(path, lambda f: fig.savefig(f, format="png", dpi=110))
     _pyplot().close(fig)
     return path
@@ -45,7 +53,7 @@ def _series(cells: list[dict[str, Any]]) -> tuple[list[int], list[float], list[f
 def plot_table1(table: Table, out: Path) -> Path:
     """Top-1 against OR for every model: each OR, trained on 100 % (with its 100 % point), and cuts."""
     plt = _pyplot()
-    fig, axes = plt.subplots(1, 3, figsize=(16, 5), sharey=True)
+    fig, axes = plt.subplots(1, 3, figsize=(16, 6), sharey=True, layout="constrained")
     panels = (
         ("each_or", "trained and tested at each OR"),
         ("trained_100", "trained on 100 %"),
@@ -53,7 +61,7 @@ def plot_table1(table: Table, out: Path) -> Path:
     )
     cmap = plt.get_cmap("tab20")
     for ax, (key, title) in zip(axes, panels):
-        for i, model in enumerate((*TABLE1_MODELS, "sasi_ctrgcn_gt")):
+        for model in (*TABLE1_MODELS, "sasi_ctrgcn_gt"):
             numbers = table.numbers.get(model)
             if not numbers:
                 continue
@@ -63,19 +71,27 @@ def plot_table1(table: Table, out: Path) -> Path:
             xs, ys, es = _series(cells)
             if xs:
                 style = "--" if model == "sasi_ctrgcn_gt" else ("-" if model.startswith("sasi") else ":")
+                color = cmap(COLOR[model])
                 ax.errorbar(
-                    xs, ys, yerr=es, label=NAMES[model], linestyle=style, marker="o", color=cmap(i), capsize=2
+                    xs, ys, yerr=es, label=NAMES[model], linestyle=style, marker="o", color=color, capsize=2
                 )
         ax.set_title(title)
         ax.set_xlabel("observation ratio (%)")
         ax.set_xticks(X)
         ax.grid(alpha=0.3)
     axes[0].set_ylabel("top-1 (%)")
-    for ax in axes:  # one legend, on the first panel that has lines
-        if ax.get_legend_handles_labels()[0]:
-            ax.legend(fontsize=7, loc="lower right")
-            break
+    _legend_below(fig, axes)
     return _save(fig, out / "table1_or.png")
+
+
+def _legend_below(fig: Any, axes: Any) -> None:
+    """One legend for every line of every panel, below the panels (fifteen models do not fit inside one)."""
+    labelled: dict[str, Any] = {}
+    for ax in axes:
+        for handle, label in zip(*ax.get_legend_handles_labels()):
+            labelled.setdefault(label, handle)
+    if labelled:
+        fig.legend(labelled.values(), labelled.keys(), loc="outside lower center", ncol=5, fontsize=8)
 
 
 def plot_table3(table: Table, out: Path) -> Path:
@@ -124,12 +140,15 @@ def plot_bars(table: Table, out: Path, names: dict[str, str], paper_key: str) ->
 
 
 def learning_curves(runner: Runner, runs: list[Run], out: Path) -> Path | None:
-    """``val/top1`` per epoch of every Table I run trained on 100 % (from its metrics.csv)."""
+    """``val/top1`` per epoch of every finished Table I run trained on 100 % (from its metrics.csv): has each
+    model's validation accuracy levelled off within the budget?"""
     plt = _pyplot()
-    fig, ax = plt.subplots(figsize=(7, 4.5))
+    fig, ax = plt.subplots(figsize=(9, 6), layout="constrained")
+    cmap = plt.get_cmap("tab20")
     drawn = False
     for run in runs:
-        if run.kind != "fit" or not run.row.endswith("/or100") or run.model == "fact":
+        model = run.row.removesuffix("/or100")
+        if run.kind != "fit" or model not in TABLE1_MODELS or not runner.is_done(run):
             continue
         path = newest(runner.folder(run), "**/metrics.csv")
         if path is None:
@@ -141,14 +160,16 @@ def learning_curves(runner: Runner, runs: list[Run], out: Path) -> Path | None:
                     epochs.append(int(rec["epoch"]) + 1)
                     values.append(100 * float(rec["val/top1"]))
         if epochs:
-            ax.plot(epochs, values, label=run.name, linewidth=1)
+            style = SEED_STYLE[run.seed % len(SEED_STYLE)]
+            label = f"{NAMES[model]}, seed {run.seed}"
+            ax.plot(epochs, values, style, label=label, color=cmap(COLOR[model]), linewidth=1.2)
             drawn = True
     if not drawn:
         _pyplot().close(fig)
         return None
     ax.set_xlabel("epoch")
     ax.set_ylabel("validation top-1 at OR 100 % (%)")
-    ax.legend(fontsize=6, ncol=2)
+    fig.legend(fontsize=7, ncol=3, loc="outside lower center")
     ax.grid(alpha=0.3)
     return _save(fig, out / "learning_curves.png")
 
