@@ -13,7 +13,7 @@
   to load a checkpoint (test, validate, resume) whose data settings differ from the current DataModule's.
 
 Under DDP only rank 0's random state is stored (the ranks' data order comes from the distributed sampler's
-seed and epoch, which Lightning restores itself). Resuming inside an epoch (after a signal, or from a
+seed and epoch, which Lightning restores itself). Resuming inside an epoch (after a signal, or from an
 ``every_n_train_steps`` checkpoint) is exact too: the training loader checkpoints its place in the epoch
 (:class:`sasi_zoo.data.resumable.ResumableLoader`), and this callback's state is the random state it returns
 to after replaying the epoch's start.
