@@ -73,6 +73,14 @@ def test_cpu_budget_scales_the_schedule_and_the_network_and_keeps_the_rest() -> 
     assert paper["model"] == recipe["model"] and paper["trainer"] == recipe["trainer"]
 
 
+@pytest.mark.parametrize("model", TABLE1_MODELS)
+def test_cpu_budget_clips_gradients_of_infogcnpp_only(model: str) -> None:
+    # InfoGCN++ diverges at the cpu scale without the clipping of its official schedule; no other row clips
+    run = recognition_run(model, "or50", seed=0)[-1]  # the recognizer, not the segmenter it needs
+    config = apply_budget(_recipe(run.recipe), run, BUDGETS["cpu"], "/d")
+    assert config["trainer"].get("gradient_clip_val") == (1.0 if model == "infogcnpp" else None)
+
+
 def test_cpu_budget_gives_sasi_the_offline_pretrained_text_encoder_and_cuts_their_ratio() -> None:
     seg, run = recognition_run("sasi_ctrgcn", "cuts", seed=0)
     config = apply_budget(_recipe(run.recipe), run, BUDGETS["cpu"], "/d")

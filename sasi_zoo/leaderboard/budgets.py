@@ -8,6 +8,9 @@
   numbers (warm-up, milestones, decay) are scaled to the budget's epochs. SASI and GAP use the offline
   pretrained Sentence-BERT text encoder (all-MiniLM-L6-v2), frozen at this budget (encoding the label
   vocabulary at every step would cost more than the backbone); FACT uses the quick segmenter's size.
+  One deviation from the shared schedule: InfoGCN++ at this size diverges at its second step without
+  clipping (loss_recon = inf), so it trains with the gradient clipping of its official schedule (norm 1,
+  ``recipes/official/infogcnpp.yaml``; ``CPU_TRAINER_BY_MODEL``); every other row trains unclipped.
 * ``smoke``: a few steps of test-sized networks (``tiny_config``), to check the plumbing (CI); gradients are
   clipped to norm 1 (test-sized InfoGCN++ at the shared lr of 0.1 otherwise diverges within two steps).
 
@@ -60,6 +63,7 @@ SMOKE_TEXT = {
     "text_pretrained": None,
     "text_quick_gelu": False,
 }
+CPU_TRAINER_BY_MODEL: dict[str, dict[str, Any]] = {"infogcnpp": {"gradient_clip_val": 1.0}}
 SCHEDULE_EPOCH_KEYS = ("warmup_epochs", "cosine_epochs", "lr_decay_epoch")
 
 
@@ -153,6 +157,8 @@ def apply_budget(recipe: dict[str, Any], run: Run, budget: Budget, data_root: st
     }
     if budget.frames:
         extra["data"]["init_args"]["num_frames"] = budget.frames
+    if budget.scale == "cpu":
+        extra["trainer"].update(CPU_TRAINER_BY_MODEL.get(model, {}))
     model_init: dict[str, Any] = {}
     if budget.epochs:
         extra["trainer"]["max_epochs"] = budget.epochs
