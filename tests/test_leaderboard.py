@@ -174,7 +174,7 @@ def test_findings_say_where_sasi_beats_its_backbone_and_name_the_best_early_one(
     assert lines[0] == (
         "SASI + CTR-GCN against CTR-GCN, top-1 points: beats it at each OR 100% (+5.0), "
         "trained 100% 25% (+10.0), "
-        "cuts 25% (+10.0), cuts 50% (+2.0), cuts 100% (+5.0); does not at trained 100% 50% (+0.0), "
+        "cuts 25% (+10.0), cuts 50% (+2.0), cuts 100% (+5.0); level or behind it at trained 100% 50% (+0.0), "
         "trained 100% 75% (-10.0), cuts 75% (-5.0)."
     )
     # best one-model-for-every-ratio row by mean top-1 at OR 25/50: SASI cuts (56; CTR-GCN cuts 50)
@@ -201,9 +201,9 @@ def test_findings_call_a_difference_under_two_standard_errors_within_the_seed_sp
             {"or25": {"top1": sasi[0]}, "or100": {"top1": sasi[1]}},
         )
     assert findings(Collector(runner, runs))[0] == (
-        "SASI + CTR-GCN against CTR-GCN, top-1 points: beats it at trained 100% 25% (+20.0); does not at no "
-        "measured cell; within the seed spread (under two standard errors of the difference) at each OR "
-        "100% (+2.0)."
+        "SASI + CTR-GCN against CTR-GCN, top-1 points: beats it at trained 100% 25% (+20.0); level or "
+        "behind it at no measured cell; within the seed spread (under two standard errors of the difference) "
+        "at each OR 100% (+2.0)."
     )
 
 

@@ -246,7 +246,8 @@ def findings(c: Collector) -> list[str]:
         tied = [f"{p} {t[2:]}% ({diffs[(p, t)]:+.1f})" for (p, t) in diffs if (p, t) in noise]
         line = (
             f"{NAMES[model]} against {NAMES[base]}, top-1 points: beats it at "
-            f"{', '.join(wins) or 'no measured cell'}; does not at {', '.join(losses) or 'no measured cell'}"
+            f"{', '.join(wins) or 'no measured cell'}; level or behind it at "
+            f"{', '.join(losses) or 'no measured cell'}"
         )
         if tied:
             line += (
