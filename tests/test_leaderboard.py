@@ -233,6 +233,35 @@ def test_a_run_whose_dependency_finishes_last_still_runs(tmp_path: Path, monkeyp
     assert started == ["fact/or100/seed0", "sasi_ctrgcn/or100/seed0", "sasi_ctrgcn/cuts/seed0"]
 
 
+def test_a_resumed_run_records_the_work_of_every_start_it_resumed_from(tmp_path: Path, monkeypatch) -> None:
+    """Regression: DONE.json's ``seconds`` counted only the last start of a resumed run. A start counts up to
+    the checkpoint the next one resumed from; a start that found no checkpoint begins the run afresh."""
+    import os
+
+    import sasi_zoo.leaderboard.runner as runner_module
+
+    run = recognition_run("ctrgcn", "or100", 0)[0]
+    runner = Runner([run], BUDGETS["smoke"], "/d", tmp_path, jobs=1)
+    ckpt = runner.folder(run) / "version_0" / "checkpoints" / "last.ckpt"
+    clock = iter([0.0, 500.0, 700.0, 900.0])
+    monkeypatch.setattr(runner_module.time, "time", lambda: next(clock))
+
+    def start(checkpoint_time: float | None) -> None:
+        if checkpoint_time is None:
+            ckpt.unlink(missing_ok=True)
+        else:
+            ckpt.parent.mkdir(parents=True, exist_ok=True)
+            ckpt.touch()
+            os.utime(ckpt, (checkpoint_time, checkpoint_time))
+        runner._begin_leg(run, runner.argv(run))
+
+    start(None)  # at 0, killed; its work is lost: the next start finds no checkpoint
+    start(None)  # at 500, afresh
+    start(600.0)  # at 700, resumes what the start at 500 had saved at 600
+    start(800.0)  # at 900, resumes the checkpoint of 800; runs 30 s to the end
+    assert runner.worked_seconds(run, 30.0) == (30.0 + (800 - 700) + (600 - 500), 3)
+
+
 def test_sasi_runs_load_the_shipped_segmenter_of_a_finished_run_without_checkpoints(tmp_path: Path) -> None:
     """Committed results keep no checkpoints: in a fresh clone the SASI rows load the model folder shipped
     from the FACT run (its pretrained config names the run's recipe.yaml), and the run's own checkpoint

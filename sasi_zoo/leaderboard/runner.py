@@ -2,8 +2,10 @@
 
 Every run lives in ``<out>/runs/<row>/seed<k>/``: ``recipe.yaml`` (the recipe with the budget merged in,
 exactly what was trained), ``run.log`` (its output), the Lightning log folder (checkpoints, metrics.csv,
-test_results.json) and, once it has succeeded, ``DONE.json`` with its provenance. A run without
-``DONE.json`` is not finished: it is resumed from its ``last.ckpt`` when there is one, else started again.
+test_results.json), ``legs.json`` (when each start of it began and which checkpoint it resumed) and, once
+it has succeeded, ``DONE.json`` with its provenance. A run without ``DONE.json`` is not finished: it is
+resumed from its ``last.ckpt`` when there is one, else started again. Its recorded ``seconds`` add up the
+work of every start that a later one resumed from (up to the checkpoint it resumed), not only the last one.
 Runs go through ``python -m sasi_zoo fit`` in child processes, ``jobs`` side by side with one torch thread
 each: forked from this process where the platform allows it (the zoo and Lightning are imported once, which
 matters for many short runs such as the smoke budget), else new interpreters; ``jobs=0`` runs them one after
@@ -13,6 +15,7 @@ the other inside this process.
 from __future__ import annotations
 
 import contextlib
+import json
 import multiprocessing
 import os
 import subprocess
@@ -32,6 +35,7 @@ from sasi_zoo.leaderboard.budgets import Budget, apply_budget
 from sasi_zoo.leaderboard.suites import Run
 
 DONE = "DONE.json"
+LEGS = "legs.json"
 RESULTS = "test_results.json"
 THREAD_ENV = ("OMP_NUM_THREADS", "MKL_NUM_THREADS")
 
@@ -127,8 +131,6 @@ class Runner:
 
     def results(self, run: Run) -> dict[str, Any] | None:
         """The run's ``test_results.json`` (the newest, after a resume), or None."""
-        import json
-
         path = newest(self.folder(run), f"**/{RESULTS}")
         return json.loads(path.read_text()) if path else None
 
@@ -187,6 +189,28 @@ class Runner:
         last = newest(folder, "**/checkpoints/last.ckpt")
         return argv + ["--ckpt_path", str(last)] if last else argv
 
+    def _begin_leg(self, run: Run, argv: list[str]) -> None:
+        """Record in ``legs.json`` that a start of ``run`` begins now, and the checkpoint time it resumes."""
+        path = self.folder(run) / LEGS
+        legs = json.loads(path.read_text()) if path.is_file() else []
+        resumed = Path(argv[argv.index("--ckpt_path") + 1]).stat().st_mtime if "--ckpt_path" in argv else None
+        legs.append({"started": time.time(), "resumed_checkpoint_time": resumed})
+        atomic_write_json(path, legs)
+
+    def worked_seconds(self, run: Run, seconds: float) -> tuple[float, int]:
+        """``seconds`` of the last start plus, for each start that resumed, the time the start before it had
+        worked up to the checkpoint it resumed (work after that checkpoint was lost and done again).
+        Returns the total and the number of starts that count."""
+        path = self.folder(run) / LEGS
+        legs = json.loads(path.read_text()) if path.is_file() else []
+        total, counted = seconds, 1
+        for before, leg in reversed(list(zip(legs, legs[1:]))):
+            if leg["resumed_checkpoint_time"] is None:
+                break  # started afresh: nothing earlier went into this run
+            total += max(0.0, leg["resumed_checkpoint_time"] - before["started"])
+            counted += 1
+        return total, counted
+
     # --- execution -------------------------------------------------------------------------------
     def execute(self, progress: Callable[[str, Run, Outcome | None], None] | None = None) -> list[Outcome]:
         """Run everything not done yet; a run whose dependency failed is ``blocked``. Returns the outcomes
@@ -241,6 +265,7 @@ class Runner:
         folder = self.folder(run)
         folder.mkdir(parents=True, exist_ok=True)
         argv = self.argv(run)
+        self._begin_leg(run, argv)
         self.commit_at_start[run.name] = git_commit(self.repo)
         if "fork" in multiprocessing.get_all_start_methods():
             import sasi_zoo.cli.lightning_cli  # noqa: F401 - imported before the fork, shared by every child
@@ -270,6 +295,7 @@ class Runner:
         self.commit_at_start[run.name] = git_commit(self.repo)
         try:
             argv = self.argv(run)
+            self._begin_leg(run, argv)
             with (
                 open(folder / "run.log", "a") as log,
                 contextlib.redirect_stdout(log),
@@ -295,6 +321,7 @@ class Runner:
     def provenance(self, run: Run, seconds: float) -> dict[str, Any]:
         """What produced a run: recipe, budget, overrides, seed, commit, time, data and sub-action source."""
         results = self.results(run) or {}
+        seconds, starts = self.worked_seconds(run, seconds)
         return {
             "run": run.name,
             "recipe": run.recipe,
@@ -306,6 +333,7 @@ class Runner:
             "commit": self.commit_at_start.get(run.name),
             "finished": datetime.now(timezone.utc).isoformat(timespec="seconds"),
             "seconds": round(seconds, 1),
+            "starts": starts,
             "data_root": self.data_root,
             "data": results.get("data"),
             "sub_action_source": results.get("sub_action_source"),
