@@ -191,18 +191,21 @@ class Runner:
 
     def _begin_leg(self, run: Run, argv: list[str]) -> None:
         """Record in ``legs.json`` that a start of ``run`` begins now, and the checkpoint time it resumes."""
-        path = self.folder(run) / LEGS
-        legs = json.loads(path.read_text()) if path.is_file() else []
+        legs = self.legs(run)
         resumed = Path(argv[argv.index("--ckpt_path") + 1]).stat().st_mtime if "--ckpt_path" in argv else None
         legs.append({"started": time.time(), "resumed_checkpoint_time": resumed})
-        atomic_write_json(path, legs)
+        atomic_write_json(self.folder(run) / LEGS, legs)
+
+    def legs(self, run: Run) -> list[dict[str, float | None]]:
+        """The starts recorded in the run's ``legs.json`` (none yet: an empty list)."""
+        path = self.folder(run) / LEGS
+        return json.loads(path.read_text()) if path.is_file() else []
 
     def worked_seconds(self, run: Run, seconds: float) -> tuple[float, int]:
         """``seconds`` of the last start plus, for each start that resumed, the time the start before it had
         worked up to the checkpoint it resumed (work after that checkpoint was lost and done again).
         Returns the total and the number of starts that count."""
-        path = self.folder(run) / LEGS
-        legs = json.loads(path.read_text()) if path.is_file() else []
+        legs = self.legs(run)
         total, counted = seconds, 1
         for before, leg in reversed(list(zip(legs, legs[1:]))):
             if leg["resumed_checkpoint_time"] is None:
