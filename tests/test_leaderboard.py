@@ -155,9 +155,7 @@ def test_a_partial_command_reports_every_finished_run_not_only_its_selection(tmp
     assert "| 50.00 |" in rows["Baseline (CTR-GCN)"] and "| 90.00 |" in rows["80"]
 
 
-def test_findings_say_where_sasi_beats_its_backbone_and_name_the_best_early_one(
-    tmp_path: Path,
-) -> None:
+def test_findings_compare_sasi_with_its_backbone_and_name_the_best_early_one(tmp_path: Path) -> None:
     runs = plan(["table1"], [0])
     runner = Runner(runs, BUDGETS["cpu"], "/d", tmp_path)
     by_name = {r.name: r for r in runs}
@@ -171,11 +169,11 @@ def test_findings_say_where_sasi_beats_its_backbone_and_name_the_best_early_one(
     _fake_done(runner, by_name["sasi_ctrgcn/cuts/seed0"], four(0.5, 0.62, 0.65, 0.85))
     _fake_done(runner, by_name["sasi_ctrgcn_gt/or100/seed0"], four(0.6, 0.9, 0.95, 0.99))
     lines = findings(Collector(runner, runs))
+    # one seed on both sides: no spread to test a difference against, so no cell is called a win
     assert lines[0] == (
-        "SASI + CTR-GCN against CTR-GCN, top-1 points: beats it at each OR 100% (+5.0), "
-        "trained 100% 25% (+10.0), "
-        "cuts 25% (+10.0), cuts 50% (+2.0), cuts 100% (+5.0); level or behind it at trained 100% 50% (+0.0), "
-        "trained 100% 75% (-10.0), cuts 75% (-5.0)."
+        "SASI + CTR-GCN against CTR-GCN, top-1 points: one seed each, untested, at each OR 100% (+5.0), "
+        "trained 100% 25% (+10.0), trained 100% 50% (+0.0), trained 100% 75% (-10.0), cuts 25% (+10.0), "
+        "cuts 50% (+2.0), cuts 75% (-5.0), cuts 100% (+5.0)."
     )
     # best one-model-for-every-ratio row by mean top-1 at OR 25/50: SASI cuts (56; CTR-GCN cuts 50)
     assert lines[1] == (
@@ -184,26 +182,36 @@ def test_findings_say_where_sasi_beats_its_backbone_and_name_the_best_early_one(
     )
 
 
-def test_findings_call_a_difference_under_two_standard_errors_within_the_seed_spread(tmp_path: Path) -> None:
+def test_findings_test_each_difference_against_two_standard_errors(tmp_path: Path) -> None:
     runs = plan(["table1"], [0, 1])
     runner = Runner(runs, BUDGETS["cpu"], "/d", tmp_path)
     by_name = {r.name: r for r in runs}
-    # CTR-GCN at OR 100 %: 0.80 and 0.90 (mean 85, sd 7.07); SASI 0.86 and 0.88 (mean 87, sd 1.41): the
-    # standard error of the difference is sqrt(50 / 2 + 2 / 2) = 5.10, so +2.0 is within the spread; at
-    # OR 25 % the sds are 1.41 and 2.83 (se sqrt(1 + 4) = 2.24) and +20.0 is a win
-    for seed, ctr, sasi in ((0, (0.10, 0.80), (0.29, 0.86)), (1, (0.12, 0.90), (0.33, 0.88))):
+    # Trained on 100 %, two seeds each side (se = sqrt(sd_a^2 / 2 + sd_b^2 / 2)):
+    #   OR 100: CTR-GCN 80, 90 (sd 7.07), SASI 86, 88 (sd 1.41): se 5.10, +2.0 is within;
+    #   OR 25: sds 1.41 and 2.83, se 2.24: +20.0 is ahead; OR 50: sds 1.41, se 1.41: -10.0 is behind.
+    for seed, ctr, sasi in (
+        (0, (0.10, 0.50, 0.80), (0.29, 0.40, 0.86)),
+        (1, (0.12, 0.52, 0.90), (0.33, 0.42, 0.88)),
+    ):
         _fake_done(
-            runner, by_name[f"ctrgcn/or100/seed{seed}"], {"or25": {"top1": ctr[0]}, "or100": {"top1": ctr[1]}}
+            runner,
+            by_name[f"ctrgcn/or100/seed{seed}"],
+            dict(zip(("or25", "or50", "or100"), ({"top1": v} for v in ctr))),
         )
         _fake_done(
             runner,
             by_name[f"sasi_ctrgcn/or100/seed{seed}"],
-            {"or25": {"top1": sasi[0]}, "or100": {"top1": sasi[1]}},
+            dict(zip(("or25", "or50", "or100"), ({"top1": v} for v in sasi))),
         )
+    # On cuts, SASI has one seed: it borrows CTR-GCN's spread (sd 7.07 over 2 seeds), se = 7.07 sqrt(1 + 1/2)
+    # = 8.66: +20.0 at OR 50 is ahead, -15.0 at OR 75 within.
+    _fake_done(runner, by_name["ctrgcn/cuts/seed0"], {"or50": {"top1": 0.50}, "or75": {"top1": 0.70}})
+    _fake_done(runner, by_name["ctrgcn/cuts/seed1"], {"or50": {"top1": 0.60}, "or75": {"top1": 0.80}})
+    _fake_done(runner, by_name["sasi_ctrgcn/cuts/seed0"], {"or50": {"top1": 0.75}, "or75": {"top1": 0.60}})
     assert findings(Collector(runner, runs))[0] == (
-        "SASI + CTR-GCN against CTR-GCN, top-1 points: beats it at trained 100% 25% (+20.0); level or "
-        "behind it at no measured cell; within the seed spread (under two standard errors of the difference) "
-        "at each OR 100% (+2.0)."
+        "SASI + CTR-GCN against CTR-GCN, top-1 points: ahead by two standard errors or more at trained "
+        "100% 25% (+20.0), cuts 50% (+20.0); behind by two standard errors or more at trained 100% 50% "
+        "(-10.0); within two standard errors at each OR 100% (+2.0), cuts 75% (-15.0)."
     )
 
 

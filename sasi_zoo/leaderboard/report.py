@@ -221,39 +221,52 @@ def protocol_cells(c: Collector, model: str) -> dict[tuple[str, str], Cell]:
     return {k: v for k, v in cells.items() if v.mean is not None}
 
 
-def _within_seed_spread(a: Cell, b: Cell) -> bool:
-    """Whether two cells of several seeds each differ by less than two standard errors of the difference of
-    their means (a cell of one seed has no spread: its differences are reported as they are)."""
-    if a.sd is None or b.sd is None:
-        return False
-    standard_error = math.sqrt(a.sd**2 / len(a.values) + b.sd**2 / len(b.values))
-    return abs(a.mean - b.mean) < 2 * standard_error
+def standard_error(a: Cell, b: Cell) -> float | None:
+    """The standard error of ``a.mean - b.mean``: from both cells' spreads when both have several seeds; a
+    one-seed cell borrows the spread of the other (assumed to vary as much); ``None`` when both have one."""
+    sd_a = a.sd if a.sd is not None else b.sd
+    sd_b = b.sd if b.sd is not None else a.sd
+    if sd_a is None or sd_b is None:
+        return None
+    return math.sqrt(sd_a**2 / len(a.values) + sd_b**2 / len(b.values))
+
+
+def compare(a: Cell, b: Cell) -> str:
+    """``"ahead"`` / ``"behind"`` when ``a`` and ``b`` differ by two standard errors or more,
+    ``"within"`` when by less, ``"untested"`` when both have one seed (no spread to test against)."""
+    se = standard_error(a, b)
+    if se is None:
+        return "untested"
+    if abs(a.mean - b.mean) < 2 * se:
+        return "within"
+    return "ahead" if a.mean > b.mean else "behind"
+
+
+VERDICTS = {
+    "ahead": "ahead by two standard errors or more at",
+    "behind": "behind by two standard errors or more at",
+    "within": "within two standard errors at",
+    "untested": "one seed each, untested, at",
+}
 
 
 def findings(c: Collector) -> list[str]:
-    """Plain statements computed from the cells: where each SASI (and GAP) row beats its backbone, the best
-    early recognizer (mean top-1 at OR 25 and 50 % of one model for every ratio: "each OR" needs the ratio
-    known in advance) and its gap to the ground-truth sub-action reference."""
+    """Plain statements computed from the cells: how each SASI (and GAP) row compares with its backbone (two
+    standard errors of the difference as the test), the best early recognizer (mean top-1 at OR 25 and 50 %
+    of one model for every ratio: "each OR" needs the ratio known in advance) and its gap to the
+    ground-truth sub-action reference."""
     lines = []
     for model, base in BACKBONE_OF.items():
         ours, theirs = protocol_cells(c, model), protocol_cells(c, base)
-        diffs = {k: ours[k].mean - theirs[k].mean for k in ours if k in theirs}
-        if not diffs:
+        shared = [k for k in ours if k in theirs]
+        if not shared:
             continue
-        noise = {k for k in diffs if _within_seed_spread(ours[k], theirs[k])}
-        wins = [f"{p} {t[2:]}% ({d:+.1f})" for (p, t), d in diffs.items() if d > 0 and (p, t) not in noise]
-        losses = [f"{p} {t[2:]}% ({d:+.1f})" for (p, t), d in diffs.items() if d <= 0 and (p, t) not in noise]
-        tied = [f"{p} {t[2:]}% ({diffs[(p, t)]:+.1f})" for (p, t) in diffs if (p, t) in noise]
-        line = (
-            f"{NAMES[model]} against {NAMES[base]}, top-1 points: beats it at "
-            f"{', '.join(wins) or 'no measured cell'}; level or behind it at "
-            f"{', '.join(losses) or 'no measured cell'}"
-        )
-        if tied:
-            line += (
-                f"; within the seed spread (under two standard errors of the difference) at {', '.join(tied)}"
-            )
-        lines.append(line + ".")
+        groups: dict[str, list[str]] = {verdict: [] for verdict in VERDICTS}
+        for protocol, tag in shared:
+            a, b = ours[(protocol, tag)], theirs[(protocol, tag)]
+            groups[compare(a, b)].append(f"{protocol} {tag[2:]}% ({a.mean - b.mean:+.1f})")
+        parts = [f"{VERDICTS[v]} {', '.join(cells)}" for v, cells in groups.items() if cells]
+        lines.append(f"{NAMES[model]} against {NAMES[base]}, top-1 points: {'; '.join(parts)}.")
     early: list[tuple[float, str, str, list[float]]] = []
     for model in TABLE1_MODELS:
         cells = protocol_cells(c, model)
