@@ -237,7 +237,7 @@ def compare(a: Cell, b: Cell) -> str:
     se = standard_error(a, b)
     if se is None:
         return "untested"
-    if abs(a.mean - b.mean) < 2 * se:
+    if a.mean == b.mean or abs(a.mean - b.mean) < 2 * se:  # equal means are level even at se 0
         return "within"
     return "ahead" if a.mean > b.mean else "behind"
 
