@@ -11,7 +11,7 @@ import yaml
 
 from sasi_zoo.cli.leaderboard import main as leaderboard
 from sasi_zoo.leaderboard.budgets import BUDGETS, CPU_SCALE, apply_budget
-from sasi_zoo.leaderboard.report import Cell, Collector, findings, table1, table3
+from sasi_zoo.leaderboard.report import Cell, Collector, compare, findings, table1, table3
 from sasi_zoo.leaderboard.runner import DONE, Runner
 from sasi_zoo.leaderboard.suites import TABLE1_MODELS, Run, plan, recognition_run
 from sasi_zoo.models.registry import create_model
@@ -213,6 +213,11 @@ def test_findings_test_each_difference_against_two_standard_errors(tmp_path: Pat
         "100% 25% (+20.0), cuts 50% (+20.0); behind by two standard errors or more at trained 100% 50% "
         "(-10.0); within two standard errors at each OR 100% (+2.0), cuts 75% (-15.0)."
     )
+
+
+def test_equal_means_are_level_even_when_both_cells_have_no_spread() -> None:
+    assert compare(Cell([0.5, 0.5]), Cell([0.5, 0.5])) == "within"
+    assert compare(Cell([0.6, 0.6]), Cell([0.5, 0.5])) == "ahead"
 
 
 def test_a_run_whose_dependency_finishes_last_still_runs(tmp_path: Path, monkeypatch) -> None:
