@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import math
 from pathlib import Path
 
 import pytest
@@ -344,3 +345,12 @@ def test_smoke_budget_runs_every_suite_and_resumes(small_synthetic: Path, tmp_pa
     stamps = {p: p.stat().st_mtime for p in out.glob("runs/**/DONE.json")}
     assert leaderboard(args) == 0  # everything is done: nothing is trained again
     assert {p: p.stat().st_mtime for p in out.glob("runs/**/DONE.json")} == stamps
+
+
+def test_a_cell_not_run_breaks_the_plotted_line_instead_of_bridging_it() -> None:
+    from sasi_zoo.leaderboard.plots import _series
+
+    cells = [{"mean": 49.1, "sd": None}, {"mean": None, "sd": None}, {"mean": 80.0, "sd": 2.0}]
+    xs, ys, es = _series(cells)
+    assert xs == [25, 50, 75] and es == [0.0, 0.0, 2.0]
+    assert ys[0] == 49.1 and ys[2] == 80.0 and math.isnan(ys[1])  # NaN: matplotlib leaves a gap at OR 50 %

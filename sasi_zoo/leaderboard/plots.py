@@ -4,6 +4,7 @@ the validation learning curves of the Table I runs trained on 100 %."""
 from __future__ import annotations
 
 import csv
+import math
 from pathlib import Path
 from typing import Any
 
@@ -41,13 +42,11 @@ def _save(fig: Any, path: Path) -> Path:
 
 
 def _series(cells: list[dict[str, Any]]) -> tuple[list[int], list[float], list[float]]:
-    xs, ys, es = [], [], []
-    for x, cell in zip(X, cells):
-        if cell["mean"] is not None:
-            xs.append(x)
-            ys.append(cell["mean"])
-            es.append(cell["sd"] or 0.0)
-    return xs, ys, es
+    """The ratios, means and spreads of a row; a cell not run is NaN, so the line breaks there instead of
+    drawing a straight segment across ratios that were never measured."""
+    ys = [math.nan if c["mean"] is None else c["mean"] for c in cells]
+    es = [0.0 if c["mean"] is None else c["sd"] or 0.0 for c in cells]
+    return list(X[: len(cells)]), ys, es
 
 
 def plot_table1(table: Table, out: Path) -> Path:
@@ -69,7 +68,7 @@ def plot_table1(table: Table, out: Path) -> Path:
             if key == "trained_100":
                 cells.append(numbers["each_or"][3])
             xs, ys, es = _series(cells)
-            if xs:
+            if not all(math.isnan(y) for y in ys):
                 style = "--" if model == "sasi_ctrgcn_gt" else ("-" if model.startswith("sasi") else ":")
                 color = cmap(COLOR[model])
                 ax.errorbar(
