@@ -108,9 +108,21 @@ SHIPPED: tuple[PretrainedCfg, ...] = (
         recipe="results/synth/runs/sasi_ctrgcn/cuts/seed0/recipe.yaml",
         data=SYNTHETIC,
         results={"or25": 41.90, "or50": 63.77, "or75": 76.63, "or100": 88.65},
-        notes=f"{CPU_BUDGET}; trained on random observation cuts in [0.2, 1] (the zoo's best early "
+        notes=f"{CPU_BUDGET}; trained on random observation cuts in [0.2, 1] (the best SASI early "
         "recognizer on the synthetic benchmark); frozen fact.synth_cpu segmenter included; inference-only "
         "(label table)",
+    ),
+    PretrainedCfg(
+        model="degcn",
+        tag="synth_cpu_cuts",
+        source="folder:degcn_synth_cpu_cuts",
+        recipe="results/synth/runs/degcn/cuts/seed0/recipe.yaml",
+        data=SYNTHETIC,
+        results={"or25": 45.74, "or50": 77.80, "or75": 92.32, "or100": 96.99},
+        num_parameters=250_366,
+        notes=f"{CPU_BUDGET}, DeGCN at base_channels 32 (widths / 2: its grouped CTR-GC takes multiples of "
+        "32), 3.4x CTR-GCN's parameters at this budget; trained on random observation cuts in [0.2, 1]; the "
+        "best early recognizer measured on the synthetic benchmark (one seed)",
     ),
 )
 
