@@ -1,0 +1,114 @@
+# lightning.pytorch==2.6.6
+seed_everything: 2
+trainer:
+  accelerator: auto
+  strategy: auto
+  devices: auto
+  num_nodes: 1
+  precision: null
+  logger: null
+  callbacks: null
+  fast_dev_run: false
+  max_epochs: 20
+  min_epochs: null
+  max_steps: -1
+  min_steps: null
+  max_time: null
+  limit_train_batches: null
+  limit_val_batches: null
+  limit_test_batches: null
+  limit_predict_batches: null
+  overfit_batches: 0.0
+  val_check_interval: null
+  check_val_every_n_epoch: 1
+  num_sanity_val_steps: null
+  log_every_n_steps: null
+  enable_checkpointing: null
+  enable_progress_bar: false
+  enable_model_summary: null
+  accumulate_grad_batches: 1
+  gradient_clip_val: 10.0
+  gradient_clip_algorithm: null
+  deterministic: null
+  benchmark: null
+  inference_mode: true
+  use_distributed_sampler: true
+  profiler: null
+  detect_anomaly: false
+  barebones: false
+  plugins: null
+  sync_batchnorm: false
+  reload_dataloaders_every_n_epochs: 0
+  default_root_dir: results/synth/runs/fact/or75/seed2
+  enable_autolog_hparams: true
+  model_registry: null
+model:
+  class_path: sasi_zoo.tasks.segmentation.SegmentationTask
+  init_args:
+    model: fact
+    model_args:
+      feat_dim: 64
+      enc_hidden: 128
+      hid_dim: 256
+      f_dim: 64
+      f_layers: 6
+      a_dim: 64
+      a_ffdim: 128
+      a_layers: 2
+      a_nhead: 4
+      update_f_layers: 6
+      channel_mask: 0.3
+    lr: 0.001
+    weight_decay: 0.0
+    lr_decay_epoch: 12
+data:
+  class_path: sasi_zoo.data.BabelDataModule
+  init_args:
+    root: /work/data/synthetic
+    motion_root: null
+    label_level: proc_label
+    num_classes: null
+    min_count: 1
+    merge_threshold: 0.5
+    merge_method: evidence
+    text_model: all-MiniLM-L6-v2
+    num_frames: 32
+    use_timestamp: true
+    max_sub_actions: null
+    train_ratio: 0.75
+    val_ratio: null
+    test_ratios:
+    - 0.75
+    or_policy: pad
+    val_fraction: 0.1
+    split_seed: 0
+    batch_size: 8
+    eval_batch_size: 64
+    num_workers: 0
+    pin_memory: false
+    random_rot: true
+    cache_dir: null
+    synthesize_if_missing: false
+    synth_num_sequences: null
+    synth_seed: 0
+    skip_bad: false
+    smplh_model: null
+checkpoint:
+  dirpath: null
+  filename: best-epoch{epoch:03d}
+  monitor: val/f1_50
+  verbose: false
+  save_last: true
+  save_top_k: 1
+  save_on_exception: false
+  save_weights_only: false
+  mode: max
+  auto_insert_metric_name: false
+  every_n_train_steps: null
+  train_time_interval: null
+  every_n_epochs: null
+  save_on_train_epoch_end: null
+  enable_version_counter: true
+test_after_fit: true
+ckpt_path: null
+weights_only: null
