@@ -1,0 +1,140 @@
+# lightning.pytorch==2.6.6
+seed_everything: 1
+trainer:
+  accelerator: auto
+  strategy: auto
+  devices: auto
+  num_nodes: 1
+  precision: null
+  logger: null
+  callbacks: null
+  fast_dev_run: false
+  max_epochs: 20
+  min_epochs: null
+  max_steps: -1
+  min_steps: null
+  max_time: null
+  limit_train_batches: null
+  limit_val_batches: null
+  limit_test_batches: null
+  limit_predict_batches: null
+  overfit_batches: 0.0
+  val_check_interval: null
+  check_val_every_n_epoch: 1
+  num_sanity_val_steps: null
+  log_every_n_steps: null
+  enable_checkpointing: null
+  enable_progress_bar: false
+  enable_model_summary: null
+  accumulate_grad_batches: 1
+  gradient_clip_val: null
+  gradient_clip_algorithm: null
+  deterministic: null
+  benchmark: null
+  inference_mode: true
+  use_distributed_sampler: true
+  profiler: null
+  detect_anomaly: false
+  barebones: false
+  plugins: null
+  sync_batchnorm: false
+  reload_dataloaders_every_n_epochs: 0
+  default_root_dir: results/synth/runs/no_text_retrieval/or100/seed1
+  enable_autolog_hparams: true
+  model_registry: null
+model:
+  class_path: sasi_zoo.tasks.sasi.SASITask
+  init_args:
+    model: sasi_ctrgcn
+    model_args:
+      backbone_args:
+        drop_out: 0.0
+        base_channels: 16
+        stage_blocks:
+        - 2
+        - 2
+        - 2
+      text_encoder: sbert
+      text_config: ViT-B-32
+      text_pretrained: null
+      text_quick_gelu: true
+      freeze_text: true
+      text_source: onehot
+      fusion: xattn_res
+      num_heads: 1
+      fusion_dropout: 0.1
+      semantic_dropout: 0.1
+      lambda_recog: 1.0
+      lambda_semantic: 1.0
+    sub_action_source: segmenter
+    segmenter_checkpoint: results/synth/runs/fact/or100/seed1
+    segmenter_num_frames: null
+    segmentation_accuracy: 1.0
+    error_seed: 0
+    text_lr_ratio: 1.0
+    optimizer: sgd
+    lr: 0.1
+    momentum: 0.9
+    nesterov: true
+    weight_decay: 0.0004
+    lr_schedule: multistep
+    warmup_epochs: 2
+    milestones:
+    - 11
+    - 17
+    lr_gamma: 0.1
+    cosine_epochs: null
+    cosine_floor: 0.1
+    label_smoothing: 0.0
+    train_min_ratio: 1.0
+data:
+  class_path: sasi_zoo.data.BabelDataModule
+  init_args:
+    root: /work/data/synthetic
+    motion_root: null
+    label_level: proc_label
+    num_classes: null
+    min_count: 1
+    merge_threshold: 0.5
+    merge_method: evidence
+    text_model: all-MiniLM-L6-v2
+    num_frames: 32
+    use_timestamp: true
+    max_sub_actions: null
+    train_ratio: 1.0
+    val_ratio: null
+    test_ratios:
+    - 1.0
+    or_policy: pad
+    val_fraction: 0.1
+    split_seed: 0
+    batch_size: 32
+    eval_batch_size: 64
+    num_workers: 0
+    pin_memory: false
+    random_rot: true
+    cache_dir: null
+    synthesize_if_missing: false
+    synth_num_sequences: null
+    synth_seed: 0
+    skip_bad: false
+    smplh_model: null
+checkpoint:
+  dirpath: null
+  filename: best-epoch{epoch:03d}
+  monitor: val/top1
+  verbose: false
+  save_last: true
+  save_top_k: 1
+  save_on_exception: false
+  save_weights_only: false
+  mode: max
+  auto_insert_metric_name: false
+  every_n_train_steps: null
+  train_time_interval: null
+  every_n_epochs: null
+  save_on_train_epoch_end: null
+  enable_version_counter: true
+test_after_fit: true
+ckpt_path: null
+weights_only: null
